@@ -1,0 +1,127 @@
+/* SS-411 image processing: the algorithms of Enright and Sinclair, "Algorithm
+ * Enhancements for the SS-411 Digital Sun Sensor" (docs: firmware/README.md).
+ *
+ *   ss_background   dark level of the image (min of 8-pixel block means)
+ *   ss_segment      physical peaks: the state machine (threshold 25 %, dip 33 %)
+ *   ss_assign       logical to physical peaks by the known spacings (eq. 5)
+ *   ss_nlsq_*       peak position estimation: NLSQ, eqs. 6-22, rational model eq. 18
+ *   ss_optics       sun vector from the pair positions (eqs. 15-16)
+ *
+ * Plain C99 for SDCC (mcs51, float) and for the host compiler: with SS_REAL_DOUBLE
+ * defined, real_t is double (the off-line reference), else float. No hardware access,
+ * no heap, no recursion; every buffer is the caller's or static.
+ */
+#ifndef SS411_H
+#define SS411_H
+
+#include <stdint.h>
+
+#ifdef SS_REAL_DOUBLE
+typedef double real_t;
+#else
+typedef float real_t;
+#endif
+
+#define SS_PIXELS 256
+#define SS_MAX_PEAKS 8     /* physical peaks kept by the segmentation */
+#define SS_MAX_PARAMS 6    /* type 0: a1 a2 b1 b2 mx1 my1 */
+#define SS_ADC_FULL 4095u
+
+/* Why a measurement has no fix (telemetry `fault`; docs/ICD.md). */
+enum ss_fault {
+    SS_OK = 0,
+    SS_FAULT_DARK = 1,          /* brightest pixel too far below the target at the longest exposure */
+    SS_FAULT_SATURATED = 2,     /* saturated at the shortest exposure */
+    SS_FAULT_FEW_PEAKS = 3,     /* fewer than three physical peaks */
+    SS_FAULT_MANY_PEAKS = 4,    /* more than four physical peaks */
+    SS_FAULT_SPACING = 5,       /* no assignment matches the slit spacings (eq. 5) */
+    SS_FAULT_SINGULAR = 6,      /* the NLSQ normal equations are singular */
+    SS_FAULT_DIVERGED = 7,      /* the fit left the array or an amplitude went negative */
+    SS_FAULT_FIELD = 8          /* the positions have no outside direction (eq. 16) */
+};
+
+/* The configuration the algorithms read (a subset of the firmware's flash config). */
+typedef struct {
+    uint8_t peak_pct;      /* segmentation threshold, % of the image peak (25) */
+    uint8_t dip_pct;       /* dip that separates peaks, % drop from the peak (33) */
+    uint8_t max_iter;      /* NLSQ iteration cap (10) */
+    uint8_t reserved;
+    real_t tol_px;         /* NLSQ exit when both position updates are below this (pixels) */
+    real_t spacing_tol_px; /* eq. 5: largest accepted sqrt(Phi), pixels */
+    /* Sensor constants (Table 4): m, rad, m, m, -, m */
+    real_t h, rho_x, rho_y, psi, phi, n_glass, pitch, d_x, d_y;
+} ss_params_t;
+
+/* Quantities derived once from ss_params_t (ss_derive). */
+typedef struct {
+    real_t sx_px;          /* x pair spacing 2 L_x / Delta X, pixels */
+    real_t sy_px;          /* y pair spacing 2 L_y / Delta X */
+    real_t kx, ky;         /* Delta X cos psi, Delta X sin psi (m per pixel) */
+    real_t cphi, sphi;     /* cos phi, sin phi */
+} ss_derived_t;
+
+typedef struct {
+    uint8_t count;                 /* physical peaks found (may exceed SS_MAX_PEAKS: not stored) */
+    uint8_t index[SS_MAX_PEAKS];   /* pixel of each, ascending */
+    uint16_t value[SS_MAX_PEAKS];  /* background-subtracted value there */
+    uint16_t peak;                 /* image peak above the background */
+} ss_peaks_t;
+
+/* Logical peaks: the initial estimate for the NLSQ, and the Table 2 image type. */
+typedef struct {
+    uint8_t type;        /* 0..4 (Table 2) */
+    uint8_t phys[4];     /* physical peak (index into ss_peaks_t) of A, B, C, D */
+    real_t phi;          /* eq. 5 at the chosen case, pixels^2 */
+} ss_assign_t;
+
+/* The NLSQ state: lambda of eq. 9 with the amplitudes of Table 2's type. */
+typedef struct {
+    uint8_t type;
+    uint8_t n_amp;                 /* 4 for type 0, 3 otherwise */
+    uint8_t iterations;            /* done so far */
+    uint8_t converged;
+    real_t amp[4];                 /* a1 a2 b1 b2 (shared ones equal) */
+    real_t mx1, my1;               /* positions of lines A and C, pixels */
+    real_t rms;                    /* residual of the last iteration, ADC counts rms */
+    uint16_t fit_pixels;           /* pixels inside the model's support in that iteration */
+} ss_fit_t;
+
+void ss_default_params(ss_params_t *p);
+void ss_derive(const ss_params_t *p, ss_derived_t *d);
+
+/* Dark level: the smallest mean of 32 blocks of 8 pixels. */
+uint16_t ss_background(const uint16_t *image);
+/* Physical peaks of image - bg (clipped at 0). */
+void ss_segment(const uint16_t *image, uint16_t bg, uint8_t peak_pct, uint8_t dip_pct, ss_peaks_t *out);
+/* Eq. 5 over the five (four peaks) or four (three peaks) cases. Returns SS_OK or a fault. */
+uint8_t ss_assign(const ss_peaks_t *pk, const ss_derived_t *d, real_t spacing_tol_px, ss_assign_t *out);
+/* NLSQ start from the assignment (sub-pixel peak interpolation, pair-averaged). */
+void ss_nlsq_init(const uint16_t *image, uint16_t bg, const ss_peaks_t *pk, const ss_assign_t *as,
+                  const ss_derived_t *d, ss_fit_t *fit);
+/* One iteration: S = Q^T Q and T = Q^T dbeta row by row, LU solve, update.
+ * Returns SS_OK, SS_FAULT_SINGULAR or SS_FAULT_DIVERGED; sets fit->converged. */
+uint8_t ss_nlsq_iterate(const uint16_t *image, uint16_t bg, const ss_derived_t *d, real_t tol_px, ss_fit_t *fit);
+/* Rational peak model (eq. 18) and its derivative at offset u (pixels); 0 when
+ * |u| >= PEAK_UMAX. Returns 1 inside the support. */
+uint8_t ss_model(real_t u, real_t *f, real_t *df);
+/* Eqs. 15-16 from the mean pair positions (pixels). Returns SS_OK or SS_FAULT_FIELD. */
+uint8_t ss_optics(const ss_params_t *p, const ss_derived_t *d, real_t m_x, real_t m_y, real_t *s0);
+/* Solves the n x n system a x = b in place (b becomes x) by LU with partial
+ * pivoting; a is n x n row-major with row stride SS_MAX_PARAMS. Returns 0 if singular. */
+uint8_t ss_lu_solve(real_t a[][SS_MAX_PARAMS], real_t *b, uint8_t n);
+
+/* The whole chain on one image (the host reference; the firmware runs the steps with
+ * its stage markers in between). */
+typedef struct {
+    uint8_t fault;
+    uint8_t type;          /* 255 when no assignment */
+    uint8_t iterations;
+    uint8_t peaks;
+    uint16_t bg, peak;
+    real_t m_x, m_y;       /* mean pair positions, pixels */
+    real_t rms;
+    real_t s0[3];
+} ss_result_t;
+void ss_process(const uint16_t *image, const ss_params_t *p, const ss_derived_t *d, ss_result_t *r);
+
+#endif

@@ -1,0 +1,133 @@
+#include "reference.h"
+
+#include <math.h>
+#include <stdint.h>
+
+namespace ss_double {
+#define SS_REAL_DOUBLE
+#include "ss411.h"
+#undef SS_REAL_DOUBLE
+}  // namespace ss_double
+#undef SS411_H
+namespace ss_float {
+#include "ss411.h"
+}
+
+namespace ss411 {
+
+namespace {
+
+template <typename P>
+void fill(P& q, const Params& p) {
+    using T = decltype(q.h);
+    q.peak_pct = static_cast<uint8_t>(p.peak_pct);
+    q.dip_pct = static_cast<uint8_t>(p.dip_pct);
+    q.max_iter = static_cast<uint8_t>(p.max_iter);
+    q.reserved = 0;
+    q.tol_px = static_cast<T>(p.tol_px);
+    q.spacing_tol_px = static_cast<T>(p.spacing_tol_px);
+    q.h = static_cast<T>(p.sensor.h);
+    q.rho_x = static_cast<T>(p.sensor.rho_x);
+    q.rho_y = static_cast<T>(p.sensor.rho_y);
+    q.psi = static_cast<T>(p.sensor.psi);
+    q.phi = static_cast<T>(p.sensor.phi);
+    q.n_glass = static_cast<T>(p.sensor.n_glass);
+    q.pitch = static_cast<T>(p.sensor.pitch);
+    q.d_x = static_cast<T>(p.sensor.d_x);
+    q.d_y = static_cast<T>(p.sensor.d_y);
+}
+
+template <typename R>
+Result convert(const R& r) {
+    Result o;
+    o.fault = r.fault;
+    o.type = r.type;
+    o.iterations = r.iterations;
+    o.peaks = r.peaks;
+    o.bg = r.bg;
+    o.peak = r.peak;
+    o.m_x = r.m_x;
+    o.m_y = r.m_y;
+    o.rms = r.rms;
+    o.s0 = {r.s0[0], r.s0[1], r.s0[2]};
+    return o;
+}
+
+}  // namespace
+
+Result process(const AdcImage& image, const Params& p, Precision precision) {
+    if (precision == Precision::Double) {
+        ss_double::ss_params_t q;
+        ss_double::ss_derived_t d;
+        ss_double::ss_result_t r;
+        fill(q, p);
+        ss_double::ss_derive(&q, &d);
+        ss_double::ss_process(image.data(), &q, &d, &r);
+        return convert(r);
+    }
+    ss_float::ss_params_t q;
+    ss_float::ss_derived_t d;
+    ss_float::ss_result_t r;
+    fill(q, p);
+    ss_float::ss_derive(&q, &d);
+    ss_float::ss_process(image.data(), &q, &d, &r);
+    return convert(r);
+}
+
+const char* fault_name(unsigned fault) {
+    switch (fault) {
+    case 0: return "ok";
+    case 1: return "dark";
+    case 2: return "saturated";
+    case 3: return "few_peaks";
+    case 4: return "many_peaks";
+    case 5: return "spacing";
+    case 6: return "singular";
+    case 7: return "diverged";
+    case 8: return "field";
+    default: return "unknown";
+    }
+}
+
+}  // namespace ss411
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+namespace ss411 {
+
+ErrorStats error_stats(const std::vector<ErrorSample>& samples, double ring_deg) {
+    ErrorStats s;
+    s.count = samples.size();
+    if (samples.empty()) return s;
+    std::vector<double> e;
+    std::map<int, std::pair<double, size_t>> rings;
+    double sum = 0, sq = 0;
+    for (const auto& x : samples) {
+        e.push_back(x.error_deg);
+        sum += x.error_deg;
+        sq += x.error_deg * x.error_deg;
+        const int ring = static_cast<int>(iss::optics::off_axis_deg(x.truth) / ring_deg);
+        auto& r = rings[ring];
+        r.first += x.error_deg;
+        r.second += 1;
+    }
+    std::sort(e.begin(), e.end());
+    s.mean_deg = sum / e.size();
+    s.rms_deg = std::sqrt(sq / e.size());
+    s.median_deg = e[e.size() / 2];
+    s.p95_deg = e[std::min(e.size() - 1, static_cast<size_t>(0.95 * e.size()))];
+    s.max_deg = e.back();
+    double wsum = 0, w_total = 0;
+    const double k = iss::optics::kDegToRad;
+    for (const auto& [ring, acc] : rings) {
+        const double w = std::cos(ring * ring_deg * k) - std::cos((ring + 1) * ring_deg * k);
+        wsum += w * acc.first / acc.second;
+        w_total += w;
+    }
+    s.weighted_mean_deg = w_total > 0 ? wsum / w_total : 0;
+    return s;
+}
+
+}  // namespace ss411
