@@ -1,0 +1,537 @@
+// The eq. 18 peak-model fit: Levenberg-Marquardt, the support search, the board's samples
+// and the generated header. See peak_fit.h for the model and its derivative.
+#include "peak_fit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace iss::peakfit {
+
+// ---------------------------------------------------------------- the model
+
+double PeakModel::value(double u) const {
+    const double v = u * u;
+    if (!(v < umax * umax)) return 0.0;
+    return numerator(v) / denominator(v);
+}
+
+std::array<double, 3> PeakModel::derivative_coeffs() const {
+    return {2 * (c[1] * c[5] - c[2] * c[4]), 4 * (c[0] * c[5] - c[2] * c[3]), 2 * (c[0] * c[4] - c[1] * c[3])};
+}
+
+double PeakModel::derivative(double u) const {
+    const double v = u * u;
+    if (!(v < umax * umax)) return 0.0;
+    const auto d = derivative_coeffs();
+    const double den = denominator(v);
+    return u * ((d[2] * v + d[1]) * v + d[0]) / (den * den);
+}
+
+PeakModel PeakModel::rounded_to_float() const {
+    PeakModel m = *this;
+    for (double& x : m.c) x = static_cast<float>(x);
+    m.umax = static_cast<float>(umax);
+    return m;
+}
+
+bool denominator_positive(const PeakModel& m) {
+    const double a = m.c[3], b = m.c[4], c = m.c[5];
+    if (!(c > 0) || a < 0) return false;
+    if (a == 0) return b >= 0;
+    if (b >= 0) return true;
+    return c - b * b / (4 * a) > 0;  // the minimum, at v = -b / (2a) > 0
+}
+
+bool numerator_positive_inside(const PeakModel& m) {
+    const double a = m.c[0], b = m.c[1], c = m.c[2];
+    if (!(c > 0)) return false;
+    const double v_end = m.umax * m.umax;
+    // The smallest positive root of a v^2 + b v + c must not be inside [0, v_end) (a root
+    // at v_end itself, the fit's construction, is allowed to rounding).
+    double first = std::numeric_limits<double>::infinity();
+    if (a == 0) {
+        if (b < 0) first = -c / b;
+    } else {
+        const double disc = b * b - 4 * a * c;
+        if (disc >= 0) {
+            const double sq = std::sqrt(disc);
+            // Stable roots: q = -(b + sign(b) sq) / 2, roots q / a and c / q.
+            const double q = -0.5 * (b + (b >= 0 ? sq : -sq));
+            for (double r : {q / a, q != 0 ? c / q : std::numeric_limits<double>::infinity()})
+                if (r > 0) first = std::min(first, r);
+        }
+    }
+    return first >= v_end * (1 - 1e-6);
+}
+
+// ---------------------------------------------------------------- Levenberg-Marquardt
+
+bool solve_spd(std::vector<std::vector<double>> a, std::vector<double>& b) {
+    const size_t n = b.size();
+    for (size_t j = 0; j < n; ++j) {
+        double d = a[j][j];
+        for (size_t k = 0; k < j; ++k) d -= a[j][k] * a[j][k];
+        if (!(d > 0)) return false;
+        a[j][j] = std::sqrt(d);
+        for (size_t i = j + 1; i < n; ++i) {
+            double s = a[i][j];
+            for (size_t k = 0; k < j; ++k) s -= a[i][k] * a[j][k];
+            a[i][j] = s / a[j][j];
+        }
+    }
+    for (size_t i = 0; i < n; ++i) {  // L y = b
+        for (size_t k = 0; k < i; ++k) b[i] -= a[i][k] * b[k];
+        b[i] /= a[i][i];
+    }
+    for (size_t i = n; i-- > 0;) {  // L^T x = y
+        for (size_t k = i + 1; k < n; ++k) b[i] -= a[k][i] * b[k];
+        b[i] /= a[i][i];
+    }
+    return true;
+}
+
+namespace {
+double half_sum_squares(const std::vector<double>& r) {
+    double s = 0;
+    for (double x : r) s += x * x;
+    return s / 2;
+}
+}  // namespace
+
+LmResult levenberg_marquardt(const ResidualFn& f, std::vector<double> p0, const AcceptFn& accept, const LmOptions& opt) {
+    LmResult res;
+    res.p = std::move(p0);
+    const size_t n = res.p.size();
+    std::vector<double> r, rt;
+    std::vector<std::vector<double>> jac;
+    f(res.p, r, &jac);
+    res.cost = half_sum_squares(r);
+    double lambda = opt.lambda0;
+    constexpr double kLambdaMax = 1e16;
+    for (res.iterations = 0; res.iterations < opt.max_iterations; ++res.iterations) {
+        if (res.cost == 0) {
+            res.converged = true;
+            break;
+        }
+        // Normal equations A = J^T J, g = J^T r.
+        std::vector<std::vector<double>> a(n, std::vector<double>(n, 0.0));
+        std::vector<double> g(n, 0.0);
+        for (size_t i = 0; i < r.size(); ++i)
+            for (size_t j = 0; j < n; ++j) {
+                g[j] += jac[i][j] * r[i];
+                for (size_t k = 0; k <= j; ++k) a[j][k] += jac[i][j] * jac[i][k];
+            }
+        for (size_t j = 0; j < n; ++j)
+            for (size_t k = 0; k < j; ++k) a[k][j] = a[j][k];
+        bool stepped = false, small = false;
+        while (lambda < kLambdaMax) {
+            std::vector<std::vector<double>> m = a;
+            for (size_t j = 0; j < n; ++j) m[j][j] += lambda * std::max(a[j][j], 1e-30);
+            std::vector<double> delta(n);
+            for (size_t j = 0; j < n; ++j) delta[j] = -g[j];
+            if (!solve_spd(m, delta)) {
+                lambda *= 10;
+                continue;
+            }
+            std::vector<double> pt = res.p;
+            double step2 = 0, p2 = 0;
+            for (size_t j = 0; j < n; ++j) {
+                pt[j] += delta[j];
+                step2 += delta[j] * delta[j];
+                p2 += res.p[j] * res.p[j];
+            }
+            if (accept && !accept(pt)) {
+                lambda *= 10;
+                continue;
+            }
+            f(pt, rt, nullptr);
+            const double ct = half_sum_squares(rt);
+            if (ct < res.cost) {
+                small = res.cost - ct <= opt.tolerance * res.cost || step2 <= opt.tolerance * opt.tolerance * (p2 + 1e-300);
+                res.p = std::move(pt);
+                res.cost = ct;
+                lambda = std::max(lambda / 10, 1e-12);
+                stepped = true;
+                break;
+            }
+            lambda *= 10;
+        }
+        if (!stepped) {  // no downhill step at any damping: a minimum (to rounding)
+            res.converged = true;
+            break;
+        }
+        f(res.p, r, &jac);
+        if (small) {
+            res.converged = true;
+            ++res.iterations;
+            break;
+        }
+    }
+    return res;
+}
+
+// ---------------------------------------------------------------- the model fit
+
+namespace {
+
+// c1 of a model with c3 = 1 whose numerator vanishes at u = umax.
+double root_c1(double c2, double umax) {
+    const double v = umax * umax;
+    return -(1 + c2 * v) / (v * v);
+}
+
+PeakModel fixed_model(const std::vector<double>& p, double umax) {
+    PeakModel m;
+    m.umax = umax;
+    m.c = {root_c1(p[0], umax), p[0], 1.0, p[1], p[2], 1.0};
+    return m;
+}
+
+bool model_ok(const PeakModel& m) { return denominator_positive(m) && numerator_positive_inside(m); }
+
+double weighted_cost(const PeakModel& m, const std::vector<Sample>& s) {
+    double sum = 0;
+    for (const Sample& x : s) {
+        const double e = m.value(x.u) - x.y;
+        sum += x.weight * e * e;
+    }
+    return sum;
+}
+
+// The offset where the samples first fall to half of the first (u = 0) sample.
+double half_maximum_u(const std::vector<Sample>& s) {
+    std::vector<Sample> sorted = s;
+    std::sort(sorted.begin(), sorted.end(), [](const Sample& a, const Sample& b) { return std::abs(a.u) < std::abs(b.u); });
+    if (sorted.empty()) return 1.0;
+    const double half = sorted.front().y / 2;
+    for (size_t i = 1; i < sorted.size(); ++i) {
+        const double u0 = std::abs(sorted[i - 1].u), u1 = std::abs(sorted[i].u);
+        if (sorted[i].y <= half && sorted[i - 1].y > half && u1 > u0)
+            return u0 + (u1 - u0) * (sorted[i - 1].y - half) / (sorted[i - 1].y - sorted[i].y);
+    }
+    return std::abs(sorted.back().u) / 2;
+}
+
+}  // namespace
+
+FitOutcome fit_fixed_support(const std::vector<Sample>& s, double umax, const PeakModel* start) {
+    const double vmax = umax * umax;
+    const ResidualFn f = [&](const std::vector<double>& p, std::vector<double>& r, std::vector<std::vector<double>>* jac) {
+        const PeakModel m = fixed_model(p, umax);
+        r.resize(s.size());
+        if (jac) jac->assign(s.size(), std::vector<double>(3, 0.0));
+        for (size_t i = 0; i < s.size(); ++i) {
+            const double w = std::sqrt(s[i].weight), v = s[i].u * s[i].u;
+            if (!(v < vmax)) {
+                r[i] = -w * s[i].y;
+                continue;
+            }
+            const double num = m.numerator(v), den = m.denominator(v);
+            r[i] = w * (num / den - s[i].y);
+            if (jac) {
+                // dN/dc2 with c1 tied to c2: v + v^2 dc1/dc2 = v (1 - v / umax^2).
+                (*jac)[i][0] = w * v * (1 - v / vmax) / den;
+                (*jac)[i][1] = -w * num * v * v / (den * den);
+                (*jac)[i][2] = -w * num * v / (den * den);
+            }
+        }
+    };
+    const AcceptFn ok = [&](const std::vector<double>& p) { return model_ok(fixed_model(p, umax)); };
+
+    // Starting points: the caller's, a flat top 1 - (v / vmax)^2 over 1 + c4 v^2 and a
+    // Lorentzian-like 1 + c5 v, each through the half maximum.
+    std::vector<std::vector<double>> starts;
+    if (start) starts.push_back({start->c[1], start->c[3], start->c[4]});
+    const double uh = std::min(half_maximum_u(s), 0.8 * umax), vh = uh * uh;
+    const double n_half = 1 - (vh / vmax) * (vh / vmax);
+    starts.push_back({0.0, std::max((2 * n_half - 1) / (vh * vh), 1e-6), 0.0});
+    starts.push_back({0.0, 0.0, std::max((2 * n_half - 1) / vh, 1e-6)});
+
+    FitOutcome best;
+    best.cost = std::numeric_limits<double>::infinity();
+    for (const auto& p0 : starts) {
+        if (!ok(p0)) continue;
+        const LmResult lm = levenberg_marquardt(f, p0, ok);
+        const PeakModel m = fixed_model(lm.p, umax);
+        const double cost = weighted_cost(m, s);
+        if (cost < best.cost) best = {m, cost, true};
+    }
+    return best;
+}
+
+FitOutcome fit_free(const std::vector<Sample>& s, double umax, const PeakModel& start) {
+    const double vmax = umax * umax;
+    auto model_of = [&](const std::vector<double>& p) {
+        PeakModel m;
+        m.umax = umax;
+        m.c = {p[0], p[1], 1.0, p[2], p[3], 1.0};
+        return m;
+    };
+    const ResidualFn f = [&](const std::vector<double>& p, std::vector<double>& r, std::vector<std::vector<double>>* jac) {
+        const PeakModel m = model_of(p);
+        r.resize(s.size());
+        if (jac) jac->assign(s.size(), std::vector<double>(4, 0.0));
+        for (size_t i = 0; i < s.size(); ++i) {
+            const double w = std::sqrt(s[i].weight), v = s[i].u * s[i].u;
+            if (!(v < vmax)) {
+                r[i] = -w * s[i].y;
+                continue;
+            }
+            const double num = m.numerator(v), den = m.denominator(v);
+            r[i] = w * (num / den - s[i].y);
+            if (jac) {
+                (*jac)[i][0] = w * v * v / den;
+                (*jac)[i][1] = w * v / den;
+                (*jac)[i][2] = -w * num * v * v / (den * den);
+                (*jac)[i][3] = -w * num * v / (den * den);
+            }
+        }
+    };
+    const AcceptFn ok = [&](const std::vector<double>& p) { return denominator_positive(model_of(p)); };
+    const std::vector<double> p0{start.c[0], start.c[1], start.c[3], start.c[4]};
+    FitOutcome out;
+    if (!ok(p0)) return out;
+    const LmResult lm = levenberg_marquardt(f, p0, ok);
+    out.model = model_of(lm.p);
+    out.cost = weighted_cost(out.model, s);
+    out.valid = true;
+    return out;
+}
+
+FitOutcome fit_with_support_search(const std::vector<Sample>& s, double lo, double hi, int steps) {
+    // Scan, warm-starting each fit from the previous one.
+    std::vector<double> grid(steps + 1);
+    std::vector<FitOutcome> fits(steps + 1);
+    size_t best = 0;
+    const PeakModel* prev = nullptr;
+    for (int i = 0; i <= steps; ++i) {
+        grid[i] = lo + (hi - lo) * i / steps;
+        fits[i] = fit_fixed_support(s, grid[i], prev);
+        if (fits[i].valid) prev = &fits[i].model;
+        if (fits[i].valid && (!fits[best].valid || fits[i].cost < fits[best].cost)) best = i;
+    }
+    if (!fits[best].valid) return fits[best];
+    // Golden section on the bracket around the best grid point.
+    double a = grid[best > 0 ? best - 1 : 0], b = grid[std::min<size_t>(best + 1, steps)];
+    FitOutcome result = fits[best];
+    const PeakModel seed = result.model;
+    auto eval = [&](double u) {
+        FitOutcome o = fit_fixed_support(s, u, &seed);
+        if (o.valid && o.cost < result.cost) result = o;
+        return o.valid ? o.cost : std::numeric_limits<double>::infinity();
+    };
+    const double g = (std::sqrt(5.0) - 1) / 2;
+    double x1 = b - g * (b - a), x2 = a + g * (b - a);
+    double f1 = eval(x1), f2 = eval(x2);
+    while (b - a > 1e-9 * std::max(1.0, std::abs(b))) {
+        if (f1 < f2) {
+            b = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = b - g * (b - a);
+            f1 = eval(x1);
+        } else {
+            a = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = a + g * (b - a);
+            f2 = eval(x2);
+        }
+    }
+    return result;
+}
+
+// ---------------------------------------------------------------- the board's profile
+
+double response_reach_px(const optics::Optics& o) {
+    double lo = 0, hi = 1;
+    while (o.nominal_response(hi) > 0) hi *= 2;
+    for (int i = 0; i < 60; ++i) {
+        const double mid = (lo + hi) / 2;
+        (o.nominal_response(mid) > 0 ? lo : hi) = mid;
+    }
+    return hi;
+}
+
+std::vector<Sample> nominal_samples(const optics::Optics& o, double span, double step) {
+    std::vector<Sample> s;
+    const int n = static_cast<int>(std::floor(span / step + 1e-9));
+    for (int i = 0; i <= n; ++i) {
+        const double u = i * step;
+        s.push_back({u, o.nominal_response(u), 1.0});
+    }
+    for (Sample& x : s) x.weight = 1.0 / s.size();
+    return s;
+}
+
+std::vector<Sample> field_samples(const optics::Optics& o, const FitConfig& cfg, double span) {
+    std::vector<Sample> s;
+    const int n_theta = static_cast<int>(std::floor(cfg.field_max_deg / cfg.field_step_deg + 1e-9));
+    for (int it = 0; it <= n_theta; ++it) {
+        const double theta = it * cfg.field_step_deg;
+        const int n_az = it == 0 ? 1 : cfg.field_azimuths;
+        for (int ia = 0; ia < n_az; ++ia) {
+            const optics::Vec3 s0 = optics::direction_deg(theta, 360.0 * ia / n_az);
+            const auto lines = o.lines(s0);
+            const double bright = o.fall_off(s0);
+            if (!lines || !(bright > 0)) continue;
+            for (unsigned line = 0; line < 4; ++line) {
+                const double pos = lines->p[line];
+                if (pos - span < 0 || pos + span > kDetectorPixels - 1) continue;
+                PixelIrradiance out{};
+                o.add_line(s0, line, 1.0, out);
+                for (int k = static_cast<int>(std::ceil(pos - span)); k <= static_cast<int>(std::floor(pos + span)); ++k)
+                    s.push_back({k - pos, out[k] / bright, 1.0});
+            }
+        }
+    }
+    for (Sample& x : s) x.weight = 1.0 / s.size();
+    return s;
+}
+
+ErrorStats errors(const PeakModel& m, const std::vector<Sample>& s) {
+    ErrorStats e;
+    double wsum = 0, sum = 0;
+    for (const Sample& x : s) {
+        const double d = m.value(x.u) - x.y;
+        sum += x.weight * d * d;
+        wsum += x.weight;
+        if (std::abs(d) > e.max_abs) {
+            e.max_abs = std::abs(d);
+            e.at_u = std::abs(x.u);
+        }
+    }
+    e.rms = wsum > 0 ? std::sqrt(sum / wsum) : 0.0;
+    e.count = s.size();
+    return e;
+}
+
+double position_bias_px(const optics::Optics& o, const PeakModel& m, double span, int phases) {
+    double worst = 0;
+    for (int i = 0; i < phases; ++i) {
+        const double pos = static_cast<double>(i) / phases;
+        std::vector<double> k, y;
+        for (int px = static_cast<int>(std::ceil(pos - span)); px <= static_cast<int>(std::floor(pos + span)); ++px) {
+            k.push_back(px);
+            y.push_back(o.nominal_response(px - pos));
+        }
+        // p = (amplitude, position); d(a I(k - x))/dx = -a I'(k - x).
+        const ResidualFn f = [&](const std::vector<double>& p, std::vector<double>& r, std::vector<std::vector<double>>* jac) {
+            r.resize(k.size());
+            if (jac) jac->assign(k.size(), std::vector<double>(2, 0.0));
+            for (size_t j = 0; j < k.size(); ++j) {
+                const double u = k[j] - p[1], v = m.value(u);
+                r[j] = p[0] * v - y[j];
+                if (jac) (*jac)[j] = {v, -p[0] * m.derivative(u)};
+            }
+        };
+        const LmResult lm = levenberg_marquardt(f, {1.0, pos});
+        worst = std::max(worst, std::abs(lm.p[1] - pos));
+    }
+    return worst;
+}
+
+PeakFit fit_profile(const optics::SensorParams& sensor, const optics::ProfileConfig& profile, const FitConfig& cfg) {
+    const optics::Optics o(sensor, profile);
+    PeakFit fit;
+    fit.profile = o.profile();
+    fit.sensor = o.sensor();
+    fit.config = cfg;
+    fit.fwhm_px = o.fwhm_px();
+    fit.reach_px = response_reach_px(o);
+    fit.span_px = cfg.span_px > 0 ? cfg.span_px : fit.reach_px + 1.0;
+
+    const std::vector<Sample> nominal = nominal_samples(o, fit.span_px, cfg.step_px);
+    const std::vector<Sample> field = field_samples(o, cfg, fit.span_px);
+    std::vector<Sample> all = nominal;
+    if (cfg.field_weight > 0)
+        for (Sample x : field) {
+            x.weight *= cfg.field_weight;
+            all.push_back(x);
+        }
+    // U_MAX between just past the half maximum and the end of the sampled span.
+    const FitOutcome best = fit_with_support_search(all, 0.6 * fit.fwhm_px, fit.span_px);
+    if (!best.valid) throw std::runtime_error("no valid rational peak model fits this profile");
+    fit.model = best.model.rounded_to_float();
+    fit.nominal = errors(fit.model, nominal);
+    fit.field = errors(fit.model, field);
+    fit.bias_px = position_bias_px(o, fit.model, fit.span_px);
+    fit.field_lines = 0;
+    for (size_t i = 0; i < field.size(); ++i)  // a line's samples start at its most negative offset
+        if (i == 0 || field[i].u < field[i - 1].u) ++fit.field_lines;
+    return fit;
+}
+
+// ---------------------------------------------------------------- the header
+
+std::string float_literal(double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%#.9g", static_cast<double>(static_cast<float>(v)));
+    return std::string(buf) + "f";
+}
+
+std::string header_text(const PeakFit& fit, const std::string& command) {
+    const PeakModel& m = fit.model;
+    const auto d = m.derivative_coeffs();
+    const optics::ProfileConfig& pr = fit.profile;
+    const optics::SensorParams& se = fit.sensor;
+    std::string t;
+    t += "/* peak_model_coeffs.h: the SS-411 rational peak model (paper eq. 18).\n";
+    t += " *\n";
+    t += " * GENERATED by ss411_peak_fit (firmware/fit/); do not edit. Regenerate with\n";
+    t += fmt::format(" *   {}\n", command);
+    t += " * CI runs `ss411_peak_fit --check firmware/algo/peak_model_coeffs.h` (ctest) to catch\n";
+    t += " * a stale copy.\n";
+    t += " *\n";
+    t += " * Profile fitted: the iss8051 optics model (peripherals/optics.h, docs/OPTICS.md),\n";
+    t += fmt::format(" *   slit width {:g} um, sun diameter {:g} deg, limb darkening {}, no diffraction;\n",
+                     pr.slit_width * 1e6, pr.sun_diameter_deg, pr.limb_darkening ? "on" : "off");
+    t += fmt::format(" *   pitch {:g} um, square aperture {:g} um, psi {:g} deg, h {:g} mm, n {:g}.\n", se.pitch * 1e6,
+                     se.aperture * 1e6, se.psi / optics::kDegToRad, se.h * 1e3, se.n_glass);
+    t += fmt::format(" *   Nominal line: FWHM {:.3f} px; the pixel response is exactly 0 beyond {:.3f} px.\n", fit.fwhm_px,
+                     fit.reach_px);
+    t += " *\n";
+    t += " * Model (u = offset of the pixel centre from the line, pixels; v = u*u):\n";
+    t += " *   |u| <  PEAK_UMAX:  I(u)  = ((C1 v + C2) v + C3) / ((C4 v + C5) v + C6)\n";
+    t += " *                      dI/du = u ((D2 v + D1) v + D0) / ((C4 v + C5) v + C6)^2\n";
+    t += " *   |u| >= PEAK_UMAX:  I(u) = dI/du = 0   (test v >= PEAK_UMAX2 before evaluating)\n";
+    t += " * with D0 = 2 (C2 C6 - C3 C5), D1 = 4 (C1 C6 - C3 C4), D2 = 2 (C1 C5 - C2 C4).\n";
+    t += " * C3 = C6 = 1: I(0) = 1, the firmware's amplitude parameter scales it. The numerator's\n";
+    t += " * root is at PEAK_UMAX (I is continuous there); the denominator is positive for all u;\n";
+    t += " * I > 0 inside the support. Beyond PEAK_UMAX the raw ratio goes negative: the cut is\n";
+    t += " * part of the model. For a line at tau0 (u = tau - tau0), dI/dtau0 = -dI/du.\n";
+    t += " *\n";
+    t += " * Fit: Levenberg-Marquardt on C2, C4, C5 (C1 follows from the root), PEAK_UMAX by\n";
+    t += fmt::format(" * golden-section search; samples |u| <= {:.3f} px", fit.span_px);
+    t += fit.config.field_weight > 0 ? fmt::format(", field weight {:g}.\n", fit.config.field_weight) : ".\n";
+    t += " * Errors of these float constants, peak = 1:\n";
+    t += fmt::format(" *   normal incidence ({} offsets, step 1/{:g} px): rms {:.2e}, max {:.2e} at |u| = {:.3f} px\n",
+                     fit.nominal.count, 1.0 / fit.config.step_px, fit.nominal.rms, fit.nominal.max_abs, fit.nominal.at_u);
+    t += fmt::format(" *   field (lines A-D, {} lines at 0-{:g} deg, add_line / fall_off, {} pixels):\n", fit.field_lines,
+                     fit.config.field_max_deg, fit.field.count);
+    t += fmt::format(" *                                   rms {:.2e}, max {:.2e} at |u| = {:.3f} px\n", fit.field.rms,
+                     fit.field.max_abs, fit.field.at_u);
+    t += fmt::format(" *   position bias (amplitude + position fits to the nominal line, 50 sub-pixel\n"
+                     " *   phases): at most {:.2e} px\n", fit.bias_px);
+    t += " */\n";
+    t += "#ifndef PEAK_MODEL_COEFFS_H\n";
+    t += "#define PEAK_MODEL_COEFFS_H\n\n";
+    const char* names[6] = {"PEAK_C1", "PEAK_C2", "PEAK_C3", "PEAK_C4", "PEAK_C5", "PEAK_C6"};
+    for (int i = 0; i < 6; ++i) t += fmt::format("#define {:<11}({})\n", names[i], float_literal(m.c[i]));
+    t += "\n";
+    t += fmt::format("#define {:<11}({})\n", "PEAK_D0", float_literal(d[0]));
+    t += fmt::format("#define {:<11}({})\n", "PEAK_D1", float_literal(d[1]));
+    t += fmt::format("#define {:<11}({})\n", "PEAK_D2", float_literal(d[2]));
+    t += "\n";
+    t += fmt::format("#define {:<11}({})\n", "PEAK_UMAX", float_literal(m.umax));
+    t += fmt::format("#define {:<11}({})\n", "PEAK_UMAX2", float_literal(m.umax * m.umax));
+    t += "\n#endif /* PEAK_MODEL_COEFFS_H */\n";
+    return t;
+}
+
+}  // namespace iss::peakfit
