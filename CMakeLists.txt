@@ -22,6 +22,7 @@ find_program(SDCC sdcc REQUIRED)
 find_program(SDAS8051 sdas8051 REQUIRED)
 find_program(SDLD sdld REQUIRED)
 find_program(S51 s51)
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
 
 enable_testing()
 

@@ -9,6 +9,86 @@ endif()
 
 add_subdirectory(host)
 
+# ---- The firmware images (SDCC 4.2, large model) ---------------------------------
+#   ss411_asm.ihx   with the hand-written float multiply (asm/fsmul.asm)
+#   ss411_c.ihx     with the project's C float multiply (firmware/float/fsmul.c)
+# Code must stay below the patch area (0x7000, docs/ICD.md); --code-size makes the
+# linker check it. Each image comes with its .map/.mem/.rst/.cdb/.noi next to it.
+set(SS411_SDCC_FLAGS -mmcs51 --model-large --std-c99 --opt-code-speed --debug)
+set(SS411_LINK_FLAGS --code-size 0x7000 --iram-size 256 --xram-size 2048)
+set(SS411_SOURCES algo/ss411.c app/main.c app/hal.c app/protocol.c app/config.c)
+set(SS411_HEADERS algo/ss411.h algo/peak_model_coeffs.h app/hal.h app/protocol.h app/config.h)
+set(SS411_OBJ_DIR ${CMAKE_CURRENT_BINARY_DIR}/obj)
+file(MAKE_DIRECTORY ${SS411_OBJ_DIR})
+set(SS411_RELS)
+foreach(src ${SS411_SOURCES})
+  get_filename_component(base ${src} NAME_WE)
+  set(rel ${SS411_OBJ_DIR}/${base}.rel)
+  set(hdr_deps)
+  foreach(h ${SS411_HEADERS})
+    list(APPEND hdr_deps ${CMAKE_CURRENT_SOURCE_DIR}/${h})
+  endforeach()
+  set(extra)
+  if(base STREQUAL "ss411")
+    # Fewer long-lived temporaries, so fewer spill locations in internal RAM (SDCC
+    # keeps the spills of non-reentrant functions in DSEG, never overlaid).
+    set(extra --nogcse --noinduction)
+  endif()
+  add_custom_command(
+    OUTPUT ${rel}
+    COMMAND ${SDCC} ${SS411_SDCC_FLAGS} ${extra} -I${CMAKE_CURRENT_SOURCE_DIR}/algo -I${CMAKE_CURRENT_SOURCE_DIR}/app
+            -c -o ${rel} ${CMAKE_CURRENT_SOURCE_DIR}/${src}
+    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${src} ${hdr_deps}
+    WORKING_DIRECTORY ${SS411_OBJ_DIR}
+    COMMENT "SDCC: ${src}"
+    VERBATIM)
+  list(APPEND SS411_RELS ${rel})
+endforeach()
+# main.rel first: SDCC takes the first object's name for the image and wants main there.
+set(FSMUL_ASM_REL ${SS411_OBJ_DIR}/fsmul_asm.rel)
+add_custom_command(
+  OUTPUT ${FSMUL_ASM_REL}
+  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/asm/fsmul.asm ${SS411_OBJ_DIR}/fsmul_asm.asm
+  COMMAND ${SDAS8051} -plosgff ${SS411_OBJ_DIR}/fsmul_asm.rel ${SS411_OBJ_DIR}/fsmul_asm.asm
+  DEPENDS ${PROJECT_SOURCE_DIR}/asm/fsmul.asm
+  WORKING_DIRECTORY ${SS411_OBJ_DIR}
+  COMMENT "sdas8051: asm/fsmul.asm"
+  VERBATIM)
+set(FSMUL_C_REL ${SS411_OBJ_DIR}/fsmul_c.rel)
+add_custom_command(
+  OUTPUT ${FSMUL_C_REL}
+  COMMAND ${SDCC} ${SS411_SDCC_FLAGS} -c -o ${FSMUL_C_REL} ${CMAKE_CURRENT_SOURCE_DIR}/float/fsmul.c
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/float/fsmul.c
+  WORKING_DIRECTORY ${SS411_OBJ_DIR}
+  COMMENT "SDCC: float/fsmul.c"
+  VERBATIM)
+set(SS411_IMAGES)
+foreach(variant asm c)
+  set(dir ${CMAKE_CURRENT_BINARY_DIR}/${variant})
+  file(MAKE_DIRECTORY ${dir})
+  set(ihx ${dir}/ss411_${variant}.ihx)
+  if(variant STREQUAL "asm")
+    set(fsmul ${FSMUL_ASM_REL})
+  else()
+    set(fsmul ${FSMUL_C_REL})
+  endif()
+  list(GET SS411_RELS 1 main_rel)
+  set(others ${SS411_RELS})
+  list(REMOVE_ITEM others ${main_rel})
+  add_custom_command(
+    OUTPUT ${ihx}
+    COMMAND ${SDCC} ${SS411_SDCC_FLAGS} ${SS411_LINK_FLAGS} -o ${ihx} ${main_rel} ${others} ${fsmul}
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/size_report.py ${ihx}
+    DEPENDS ${SS411_RELS} ${fsmul} ${CMAKE_CURRENT_SOURCE_DIR}/size_report.py
+    WORKING_DIRECTORY ${dir}
+    COMMENT "SDCC: linking ss411_${variant}.ihx"
+    VERBATIM)
+  list(APPEND SS411_IMAGES ${ihx})
+endforeach()
+add_custom_target(ss411_firmware ALL DEPENDS ${SS411_IMAGES})
+set(SS411_ASM_IHX ${CMAKE_CURRENT_BINARY_DIR}/asm/ss411_asm.ihx PARENT_SCOPE)
+set(SS411_C_IHX ${CMAKE_CURRENT_BINARY_DIR}/c/ss411_c.ihx PARENT_SCOPE)
+
 # Off-line fitting of the rational peak model (eq. 18) to the board's simulated line.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fit/CMakeLists.txt)
   add_subdirectory(fit)

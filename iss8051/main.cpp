@@ -95,6 +95,10 @@ int main(int argc, char** argv) {
     run->add_flag("--ideal-detector", cfg.ideal_detector, "a noiseless detector without fixed pattern or seam");
     run->add_option("--temperature", cfg.temperature_c, "board temperature in degrees C (default 25)");
     run->add_option("--nsp-script", cfg.nsp_script_path, "the NSP host's command schedule (docs/NSP_HOST.md)");
+    run->add_option("--dump-images", cfg.dump_images_path,
+                    "with --board: write the ADC image of every acquisition (SS-411 firmware: XRAM ss_image) "
+                    "with its truth, for ss411_ref --images");
+    run->add_option("--packet-rows", cfg.packet_rows, "sun-vector packets listed with their errors (default 12)");
     run->add_option("--nsp-timeout", cfg.nsp_timeout_s, "seconds the host waits for a reply (default 0.05)");
     bool no_nsp = false;
     run->add_flag("--no-nsp", no_nsp, "no NSP host on UART0");

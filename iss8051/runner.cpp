@@ -6,11 +6,14 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <map>
 
 #include <fmt/format.h>
 
 #include "budget.h"
 #include "disasm.h"
+#include "error_stats.h"
 #include "flash.h"
 #include "image_loader.h"
 #include "machine.h"
@@ -196,6 +199,78 @@ nlohmann::json make_report(const Machine& m, StopReason reason, double host_seco
     };
 }
 
+namespace {
+
+struct SunTruthAt {
+    std::optional<SunTruth> truth;
+    size_t scene_frame;
+    double t;
+};
+
+// Adds truth and error to every SUN_VECTOR reply (its `frame` field is the firmware's
+// acquisition counter) and returns the summary.
+nlohmann::json annotate_sun_vectors(nlohmann::json& packets,
+                                    const std::function<std::optional<SunTruthAt>(uint64_t)>& truth_of) {
+    size_t replies = 0, valid = 0, with_truth = 0;
+    std::vector<optics::ErrorSample> samples;
+    std::map<std::string, size_t> faults;
+    for (auto& p : packets) {
+        if (p.value("dir", "") != "from_chip" || p.value("command", "") != "SUN_VECTOR" || !p.value("ack", false) ||
+            !p.contains("fields") || !p["fields"].contains("frame"))
+            continue;
+        ++replies;
+        const auto& f = p["fields"];
+        const bool ok = (f.value("status", 0) & 1) != 0;
+        if (!ok) {
+            faults[std::to_string(f.value("fault", 0))]++;
+            continue;
+        }
+        ++valid;
+        const auto t = truth_of(f["frame"].get<uint64_t>());
+        if (!t || !t->truth) continue;
+        const optics::Vec3 est{f["x"].get<double>(), f["y"].get<double>(), f["z"].get<double>()};
+        const optics::Vec3 tru = optics::from_truth(*t->truth);
+        const double err = optics::angle_between_deg(optics::normalized(est), tru);
+        p["truth"] = {tru.x, tru.y, tru.z};
+        p["scene_frame"] = t->scene_frame;
+        p["acquired_s"] = t->t;
+        p["error_deg"] = err;
+        samples.push_back({tru, err});
+        ++with_truth;
+    }
+    const auto st = optics::error_stats(samples);
+    nlohmann::json j = {{"replies", replies}, {"valid", valid}, {"with_truth", with_truth}, {"faults", faults}};
+    if (with_truth)
+        j["error_deg"] = {{"mean", st.mean_deg},     {"solid_angle_weighted_mean", st.weighted_mean_deg},
+                          {"rms", st.rms_deg},       {"median", st.median_deg},
+                          {"p95", st.p95_deg},       {"max", st.max_deg}};
+    return j;
+}
+
+void print_sun_vectors(const nlohmann::json& report, size_t rows) {
+    const auto& sv = report["sun_vectors"];
+    fmt::print("Sun vectors: {} replies, {} valid, {} with truth\n", sv["replies"].get<size_t>(),
+               sv["valid"].get<size_t>(), sv["with_truth"].get<size_t>());
+    size_t shown = 0;
+    for (const auto& p : report["packets"]) {
+        if (!p.contains("error_deg") || shown >= rows) continue;
+        const auto& f = p["fields"];
+        fmt::print("  frame {:4} (scene {:4}) type {} it {:2} exp {:5} us  s0 ({:+.5f} {:+.5f} {:+.5f})  truth ({:+.5f} "
+                   "{:+.5f} {:+.5f})  error {:.4f} deg\n",
+                   f["frame"].get<int>(), p["scene_frame"].get<size_t>(), f["image_type"].get<int>(),
+                   f["iterations"].get<int>(), f["exposure_us"].get<double>(), f["x"].get<double>(),
+                   f["y"].get<double>(), f["z"].get<double>(), p["truth"][0].get<double>(),
+                   p["truth"][1].get<double>(), p["truth"][2].get<double>(), p["error_deg"].get<double>());
+        ++shown;
+    }
+    if (sv.contains("error_deg"))
+        fmt::print("  error vs truth: mean {:.4f} deg, solid-angle weighted {:.4f}, rms {:.4f}, max {:.4f}\n",
+                   sv["error_deg"]["mean"].get<double>(), sv["error_deg"]["solid_angle_weighted_mean"].get<double>(),
+                   sv["error_deg"]["rms"].get<double>(), sv["error_deg"]["max"].get<double>());
+}
+
+}  // namespace
+
 RunResult run_image(const RunConfig& cfg) {
     const DeviceConfig& dev = device_config(cfg.device);
     const Image image = load_image(cfg.image, dev.code_size);
@@ -231,7 +306,15 @@ RunResult run_image(const RunConfig& cfg) {
             NspHostOptions ho;
             ho.timeout_s = cfg.nsp_timeout_s;
             host = std::make_unique<NspHost>(machine, ho);
-            if (!cfg.nsp_script_path.empty()) host->load_script(cfg.nsp_script_path);
+            if (!cfg.nsp_script_path.empty()) {
+                host->load_script(cfg.nsp_script_path);
+            } else if (!cfg.frames_path.empty()) {
+                // One measurement per frame: SYNC when the frame starts, the result
+                // requested just before it ends.
+                const double at_ms = std::max(0.0, (cfg.frame_period_s - cfg.sun_vector_lead_s) * 1e3);
+                host->set_schedule(parse_nsp_script(
+                    fmt::format("per-frame SYNC\nper-frame offset {:.3f}ms SUN_VECTOR\n", at_ms), "<default schedule>"));
+            }
             LightSource* src = light.get();
             host->set_frame_source([src](double t) { return src->frame_index(t); });
             board->set_serial_peer(host.get());
@@ -308,6 +391,49 @@ RunResult run_image(const RunConfig& cfg) {
         }
     }
 
+    // The firmware's acquisitions (END of stage 1, docs/STAGES.md): the truth in force
+    // then, and with --dump-images the image it acquired (XRAM symbol ss_image).
+    struct Acquisition {
+        uint64_t index;
+        double t;
+        size_t frame;
+        std::optional<SunTruth> truth;
+        unsigned exposure_us = 0;
+        std::array<uint16_t, 256> codes{};
+    };
+    std::vector<Acquisition> acquisitions;
+    const Variable* image_sym = syms.find_variable("ss_image");
+    const Variable* exposure_sym = syms.find_variable("ss_exposure_us");
+    if (!cfg.dump_images_path.empty()) {
+        if (!board) throw ImageError("--dump-images needs --board");
+        if (!image_sym || image_sym->space != Space::Xdata)
+            throw ImageError(fmt::format("--dump-images: no XRAM symbol 'ss_image' in the symbols of {}{}", cfg.image,
+                                         syms.not_found().empty() ? "" : " (" + syms.not_found() + ")"));
+    }
+    MarkerListener on_marker = [&](uint8_t value, Cycles at) {
+        if (!board || value != static_cast<uint8_t>(StageId::Acquisition)) return;
+        Acquisition a;
+        a.index = acquisitions.size() + 1;
+        a.t = machine.clock().seconds(at);
+        a.frame = light->frame_index(a.t);
+        a.truth = light->truth(a.t);
+        const auto xram = cpu.xram();
+        auto rd16 = [&](uint16_t addr) {
+            return static_cast<uint16_t>(xram[addr % xram.size()] | xram[(addr + 1) % xram.size()] << 8);
+        };
+        if (exposure_sym && exposure_sym->space == Space::Xdata) a.exposure_us = rd16(exposure_sym->addr);
+        if (!cfg.dump_images_path.empty())
+            for (unsigned k = 0; k < 256; ++k) a.codes[k] = rd16(static_cast<uint16_t>(image_sym->addr + 2 * k));
+        acquisitions.push_back(a);
+    };
+    std::unique_ptr<MarkerTap> tap;
+    if (stages) {
+        stages->set_marker_listener(on_marker);
+    } else if (cfg.device == DeviceKind::C8051F411 && !cfg.core_only) {
+        tap = std::make_unique<MarkerTap>(cpu);
+        tap->set_listener(on_marker);
+    }
+
     const auto t0 = std::chrono::steady_clock::now();
     const StopReason reason = cpu.run(cfg.limits);
     const double host_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -348,8 +474,28 @@ RunResult run_image(const RunConfig& cfg) {
             res.exit_code = exit_status::kBudgetExceeded;
     }
     if (host) {
-        res.report["packets"] = host->packets();
+        nlohmann::json packets = host->packets();
+        res.report["sun_vectors"] = annotate_sun_vectors(packets, [&](uint64_t frame) -> std::optional<SunTruthAt> {
+            if (frame == 0 || frame > acquisitions.size()) return std::nullopt;
+            const auto& a = acquisitions[frame - 1];
+            return SunTruthAt{a.truth, a.frame, a.t};
+        });
+        res.report["packets"] = std::move(packets);
         res.report["nsp"] = host->report();
+        if (!cfg.quiet) print_sun_vectors(res.report, cfg.packet_rows);
+    }
+    if (board) res.report["acquisitions"] = acquisitions.size();
+    if (!cfg.dump_images_path.empty()) {
+        std::ofstream out(cfg.dump_images_path);
+        if (!out) throw ImageError(fmt::format("{}: cannot open for writing (--dump-images)", cfg.dump_images_path));
+        out << "# iss8051 ADC images v1 (format: firmware/host/adc_images.h)\n@source " << cfg.image << "\n";
+        for (const auto& a : acquisitions) {
+            out << fmt::format("image {} frame={} exposure_us={} t={:.9g}", a.index, a.frame, a.exposure_us, a.t);
+            if (a.truth) out << fmt::format(" sun={:.9g},{:.9g},{:.9g}", a.truth->x, a.truth->y, a.truth->z);
+            out << " :";
+            for (uint16_t c : a.codes) out << ' ' << c;
+            out << '\n';
+        }
     }
     const double hz = machine.clock().hz();
     if (!cfg.dump_state_path.empty()) write_json(cfg.dump_state_path, dump_state(cpu));
@@ -365,6 +511,7 @@ RunResult run_image(const RunConfig& cfg) {
     }
     if (!cfg.report_path.empty()) write_json(cfg.report_path, res.report);
 
+    std::fflush(stdout);
     if (!cfg.quiet) {
         fmt::print(stderr, "iss8051: {} stopped: {} at pc 0x{:04X} after {} instructions, {} cycles ({:.6f} s, SYSCLK now {:.0f} Hz)\n",
                    dev.name, to_string(reason), cpu.pc(), cpu.instructions(), cpu.now().n,

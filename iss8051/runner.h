@@ -62,6 +62,11 @@ struct RunConfig {
     double temperature_c = 25.0;
     bool nsp_host = true;          // with the board: the NSP host on UART0
     std::string nsp_script_path;   // default: one SUN_VECTOR request per scene frame
+                                   // (with --frames: SYNC at each frame start, SUN_VECTOR
+                                   // sun_vector_lead_s before its end)
+    double sun_vector_lead_s = 0.012;
+    std::string dump_images_path;  // the ADC image of every acquisition (firmware/host/adc_images.h)
+    size_t packet_rows = 12;       // sun-vector packets printed with their errors
     double nsp_timeout_s = 0.050;  // flash image at the stop (.hex/.ihx: Intel HEX, else binary)
     bool echo_simif = true;
     bool core_only = false;  // no peripheral blocks (benchmarks)

@@ -161,7 +161,24 @@ uint8_t StageTracker::sfr_read(uint8_t addr, bool) { return cpu_.sfr_bus().reg(a
 void StageTracker::sfr_write(uint8_t addr, uint8_t value) {
     cpu_.sfr_bus().reg(addr) = value;
     // IDA0L is stored only (reserved by the convention); IDA0H carries the marker.
-    if (addr == stage_marker::IDA0H) marker(value, inst_start_, cpu_.now(), inst_pc_);
+    if (addr == stage_marker::IDA0H) {
+        marker(value, inst_start_, cpu_.now(), inst_pc_);
+        if (listener_) listener_(value, cpu_.now());
+    }
+}
+
+MarkerTap::MarkerTap(Cpu& cpu) : cpu_(cpu) {
+    for (uint8_t a : {stage_marker::IDA0L, stage_marker::IDA0H})
+        if (cpu_.sfr_bus().kind(a) != SfrBus::Kind::Device) cpu_.sfr_bus().claim(a, this);
+}
+
+uint8_t MarkerTap::sfr_read(uint8_t addr, bool) { return cpu_.sfr_bus().reg(addr); }
+
+void MarkerTap::sfr_write(uint8_t addr, uint8_t value) {
+    cpu_.sfr_bus().reg(addr) = value;
+    if (addr != stage_marker::IDA0H || (value & stage_marker::kIdMask) == stage_marker::kNoStage) return;
+    ++markers_;
+    if (listener_) listener_(value, cpu_.now());
 }
 
 void StageTracker::marker(uint8_t value, Cycles inst_start, Cycles inst_end, uint16_t pc) {

@@ -60,6 +60,27 @@ inline constexpr uint8_t kNoStage = 0;
 inline constexpr unsigned kIds = 128;
 }  // namespace stage_marker
 
+// Called with every marker write (the IDA0H value) and the cycle at the end of the writing
+// instruction: for tools that follow the firmware's stages without a profile.
+using MarkerListener = std::function<void(uint8_t value, Cycles at)>;
+
+// The owner of IDA0L/IDA0H when no StageTracker runs: the registers read back what was
+// written (as on the chip, where IDA0 is off), the accesses are not reported as unclaimed,
+// and a listener sees each marker. No CPU observer: it costs nothing per instruction.
+class MarkerTap : public SfrDevice {
+public:
+    explicit MarkerTap(Cpu& cpu);
+    void set_listener(MarkerListener l) { listener_ = std::move(l); }
+    uint8_t sfr_read(uint8_t addr, bool rmw) override;
+    void sfr_write(uint8_t addr, uint8_t value) override;
+    uint64_t markers() const { return markers_; }
+
+private:
+    Cpu& cpu_;
+    MarkerListener listener_;
+    uint64_t markers_ = 0;
+};
+
 // The SS-411 firmware's stage ids (defaults of the name table).
 enum class StageId : uint8_t {
     Acquisition = 1,
@@ -120,6 +141,8 @@ public:
     void set_stage_name(uint8_t id, const std::string& name);
     void define_function_stage(const std::string& name, uint16_t entry);
     void set_measurement_stage(const std::string& name);
+    // Also told of every marker (after the tracker has recorded it).
+    void set_marker_listener(MarkerListener l) { listener_ = std::move(l); }
 
     // A marker as the IDA0H write delivers it: the written value, the start and end of
     // the writing instruction and its PC.
@@ -179,6 +202,7 @@ private:
 
     Cpu& cpu_;
     SecondsAt seconds_at_;
+    MarkerListener listener_;
     const uint8_t* code_;
     std::array<Flow, 256> flow_of_{};
     Flow flow_ = Flow::None;

@@ -20,7 +20,7 @@
 
 static real_t ss_abs(real_t x) { return x < 0 ? -x : x; }
 
-void ss_default_params(ss_params_t *p)
+void ss_default_params(SS_XD ss_params_t *p)
 {
     p->peak_pct = 25;
     p->dip_pct = 33;
@@ -39,7 +39,7 @@ void ss_default_params(ss_params_t *p)
     p->d_y = R(2.5e-4);
 }
 
-void ss_derive(const ss_params_t *p, ss_derived_t *d)
+void ss_derive(const SS_XD ss_params_t *p, SS_XD ss_derived_t *d) SS_REENT
 {
     real_t c = SS_COS(p->psi), s = SS_SIN(p->psi);
     d->kx = p->pitch * c;
@@ -50,13 +50,13 @@ void ss_derive(const ss_params_t *p, ss_derived_t *d)
     d->sphi = SS_SIN(p->phi);
 }
 
-uint16_t ss_background(const uint16_t *image)
+uint16_t ss_background(const SS_XD uint16_t *image)
 {
     uint16_t best = 0xFFFF;
     uint8_t b, k;
     for (b = 0; b < SS_PIXELS / 8; b++) {
         uint16_t sum = 0;  /* 8 x 4095 fits */
-        const uint16_t *q = image + (uint16_t)b * 8;
+        const SS_XD uint16_t *q = image + (uint16_t)b * 8;
         for (k = 0; k < 8; k++) sum += q[k];
         sum = (sum + 4) >> 3;
         if (sum < best) best = sum;
@@ -71,10 +71,10 @@ uint16_t ss_background(const uint16_t *image)
  * previous dip and the maximum must be below the dip level too, so that the falling
  * flank of one peak never yields another. A peak is recorded at the dip that ends it
  * (or at the end of the image). */
-void ss_segment(const uint16_t *image, uint16_t bg, uint8_t peak_pct, uint8_t dip_pct, ss_peaks_t *out)
+void ss_segment(const SS_XD uint16_t *image, uint16_t bg, uint8_t peak_pct, uint8_t dip_pct, SS_XD ss_peaks_t *out)
 {
-    uint16_t peak = 0, thr, vmax, dip_level, run_min, before;
-    uint8_t imax = 0;
+    uint16_t peak = 0, thr, vmax, dip_level, run_min, before, keep_q8;
+    uint8_t imax = 0, stale;
     uint16_t k;
     uint8_t n = 0;
 
@@ -86,8 +86,13 @@ void ss_segment(const uint16_t *image, uint16_t bg, uint8_t peak_pct, uint8_t di
     thr = (uint16_t)(((uint32_t)peak * peak_pct + 99) / 100);
     if (thr == 0) thr = 1;
 
+    /* the dip level is vmax x (100 - dip_pct) %, in 8.8 fixed point (the same integer
+       arithmetic on the target and the host), computed only when a falling pixel
+       needs it after vmax changed: no division per pixel */
+    keep_q8 = (uint16_t)(((100u - dip_pct) * 256u + 50u) / 100u);
     vmax = 0;
     dip_level = 0;
+    stale = 0;
     run_min = 0;   /* the start of the image is a dip */
     before = 0;    /* lowest value before the current maximum */
     for (k = 0; k < SS_PIXELS; k++) {
@@ -97,8 +102,15 @@ void ss_segment(const uint16_t *image, uint16_t bg, uint8_t peak_pct, uint8_t di
             vmax = v;
             imax = (uint8_t)k;
             before = run_min;
-            dip_level = (uint16_t)(((uint32_t)vmax * (100u - dip_pct)) / 100u);
-        } else if (v <= dip_level) {
+            stale = 1;
+            continue;
+        }
+        if (v == vmax) continue;
+        if (stale) {
+            dip_level = (uint16_t)(((uint32_t)vmax * keep_q8) >> 8);
+            stale = 0;
+        }
+        if (v <= dip_level) {
             if (vmax >= thr && before <= dip_level) {
                 if (n < SS_MAX_PEAKS) {
                     out->index[n] = imax;
@@ -111,9 +123,10 @@ void ss_segment(const uint16_t *image, uint16_t bg, uint8_t peak_pct, uint8_t di
             imax = (uint8_t)k;
             run_min = v;
             before = v;
-            dip_level = (uint16_t)(((uint32_t)vmax * (100u - dip_pct)) / 100u);
+            stale = 1;
         }
     }
+    if (stale) dip_level = (uint16_t)(((uint32_t)vmax * keep_q8) >> 8);
     if (vmax >= thr && before <= dip_level) {
         if (n < SS_MAX_PEAKS) {
             out->index[n] = imax;
@@ -129,19 +142,19 @@ void ss_segment(const uint16_t *image, uint16_t bg, uint8_t peak_pct, uint8_t di
  * around the x pair, 33 px apart: impossible). Three peaks q0 < q1 < q2: one
  * physical peak carries an x and a y line; the four possible cases give the
  * Table 2 types. Entries: A, B, C, D as physical indices, then the type. */
-static const uint8_t kCases4[5][5] = {
+static const SS_CODE uint8_t kCases4[5][5] = {
     {0, 1, 2, 3, 0}, {0, 2, 1, 3, 0}, {0, 3, 1, 2, 0}, {1, 3, 0, 2, 0}, {2, 3, 0, 1, 0},
 };
-static const uint8_t kCases3[4][5] = {
+static const SS_CODE uint8_t kCases3[4][5] = {
     {0, 2, 0, 1, 1},  /* A and C share q0 */
     {0, 1, 1, 2, 2},  /* B and C share q1 */
     {1, 2, 0, 1, 3},  /* A and D share q1 */
     {0, 2, 1, 2, 4},  /* B and D share q2 */
 };
 
-uint8_t ss_assign(const ss_peaks_t *pk, const ss_derived_t *d, real_t spacing_tol_px, ss_assign_t *out)
+uint8_t ss_assign(const SS_XD ss_peaks_t *pk, const SS_XD ss_derived_t *d, real_t spacing_tol_px, SS_XD ss_assign_t *out) SS_REENT
 {
-    const uint8_t (*cases)[5];
+    const SS_CODE uint8_t (*cases)[5];
     uint8_t ncases, c, best = 0;
     real_t best_phi = R(1e30);
 
@@ -172,12 +185,12 @@ uint8_t ss_assign(const ss_peaks_t *pk, const ss_derived_t *d, real_t spacing_to
 
 /* Parameter index of each line's amplitude, per image type (Table 2): overlapping
  * lines share one amplitude. Positions follow the amplitudes. */
-static const uint8_t kAmpIndex[5][4] = {
+static const SS_CODE uint8_t kAmpIndex[5][4] = {
     {0, 1, 2, 3}, {0, 1, 0, 2}, {0, 1, 1, 2}, {0, 1, 2, 0}, {0, 1, 2, 1},
 };
 
 /* Sub-pixel peak position: the vertex of the parabola through the three pixels. */
-static real_t ss_vertex(const uint16_t *image, uint8_t k)
+static real_t ss_vertex(const SS_XD uint16_t *image, uint8_t k) SS_REENT
 {
     real_t l, c, r, den;
     if (k == 0 || k == SS_PIXELS - 1) return (real_t)k;
@@ -189,12 +202,12 @@ static real_t ss_vertex(const uint16_t *image, uint8_t k)
     return (real_t)k + R(0.5) * (l - r) / den;
 }
 
-void ss_nlsq_init(const uint16_t *image, uint16_t bg, const ss_peaks_t *pk, const ss_assign_t *as,
-                  const ss_derived_t *d, ss_fit_t *fit)
+void ss_nlsq_init(const SS_XD uint16_t *image, uint16_t bg, const SS_XD ss_peaks_t *pk, const SS_XD ss_assign_t *as,
+                  const SS_XD ss_derived_t *d, SS_XD ss_fit_t *fit) SS_REENT
 {
     real_t pos[4];
     uint8_t k;
-    const uint8_t *map = kAmpIndex[as->type];
+    const SS_CODE uint8_t *map = kAmpIndex[as->type];
     fit->type = as->type;
     fit->n_amp = as->type == 0 ? 4 : 3;
     fit->iterations = 0;
@@ -219,7 +232,7 @@ void ss_nlsq_init(const uint16_t *image, uint16_t bg, const ss_peaks_t *pk, cons
     (void)bg;
 }
 
-uint8_t ss_model(real_t u, real_t *f, real_t *df)
+uint8_t ss_model(real_t u, SS_XD real_t *f, SS_XD real_t *df)
 {
     real_t w = u * u, num, den, inv, dnum, dden, g;
     if (w >= R(PEAK_UMAX2)) {
@@ -243,12 +256,12 @@ uint8_t ss_model(real_t u, real_t *f, real_t *df)
 static real_t ss_S[SS_MAX_PARAMS][SS_MAX_PARAMS];
 static real_t ss_T[SS_MAX_PARAMS];
 
-uint8_t ss_nlsq_iterate(const uint16_t *image, uint16_t bg, const ss_derived_t *d, real_t tol_px, ss_fit_t *fit)
+uint8_t ss_nlsq_iterate(const SS_XD uint16_t *image, uint16_t bg, const SS_XD ss_derived_t *d, real_t tol_px, SS_XD ss_fit_t *fit)
 {
     real_t centre[4], amp_of[4], q[SS_MAX_PARAMS];
     int16_t lo[4], hi[4], nmin, nmax, n;
     uint8_t i, j, k, np, na;
-    const uint8_t *map = kAmpIndex[fit->type];
+    const SS_CODE uint8_t *map = kAmpIndex[fit->type];
     real_t rss = 0;
     uint16_t used = 0;
 
@@ -320,7 +333,7 @@ uint8_t ss_nlsq_iterate(const uint16_t *image, uint16_t bg, const ss_derived_t *
     return SS_OK;
 }
 
-uint8_t ss_lu_solve(real_t a[][SS_MAX_PARAMS], real_t *b, uint8_t n)
+uint8_t ss_lu_solve(SS_XD real_t (*a)[SS_MAX_PARAMS], SS_XD real_t *b, uint8_t n) SS_REENT
 {
     /* Doolittle LU without pivoting: S = Q^T Q is symmetric positive definite when Q
      * has full rank, and then needs none (row swaps would mix rows of very different
@@ -350,7 +363,7 @@ uint8_t ss_lu_solve(real_t a[][SS_MAX_PARAMS], real_t *b, uint8_t n)
     return 1;
 }
 
-uint8_t ss_optics(const ss_params_t *p, const ss_derived_t *d, real_t m_x, real_t m_y, real_t *s0)
+uint8_t ss_optics(const SS_XD ss_params_t *p, const SS_XD ss_derived_t *d, real_t m_x, real_t m_y, SS_XD real_t *s0) SS_REENT
 {
     /* Eq. 15 is implicit in s_z; its solution is s = (X, Y, -h) / |(X, Y, -h)| */
     real_t x = d->kx * m_x + p->rho_x;
@@ -369,7 +382,8 @@ uint8_t ss_optics(const ss_params_t *p, const ss_derived_t *d, real_t m_x, real_
     return SS_OK;
 }
 
-void ss_process(const uint16_t *image, const ss_params_t *p, const ss_derived_t *d, ss_result_t *r)
+#ifndef __SDCC
+void ss_process(const SS_XD uint16_t *image, const SS_XD ss_params_t *p, const SS_XD ss_derived_t *d, SS_XD ss_result_t *r)
 {
     static ss_peaks_t pk;
     static ss_assign_t as;
@@ -403,3 +417,4 @@ void ss_process(const uint16_t *image, const ss_params_t *p, const ss_derived_t 
     r->m_y = fit.my1 + R(0.5) * d->sy_px;
     r->fault = ss_optics(p, d, r->m_x, r->m_y, r->s0);
 }
+#endif

@@ -22,6 +22,21 @@ typedef double real_t;
 typedef float real_t;
 #endif
 
+/* Under SDCC the caller's objects are in XRAM (2-byte pointers, fewer spills) and the
+   constant tables in code memory. */
+#ifdef __SDCC
+#define SS_XD __xdata
+#define SS_CODE __code
+/* Spill locations of non-reentrant functions take internal RAM for good (SDCC does not
+   overlay functions that call the float library); the steps that run once per
+   measurement are reentrant so that theirs live on the stack only while they run. */
+#define SS_REENT __reentrant
+#else
+#define SS_REENT
+#define SS_XD
+#define SS_CODE
+#endif
+
 #define SS_PIXELS 256
 #define SS_MAX_PEAKS 8     /* physical peaks kept by the segmentation */
 #define SS_MAX_PARAMS 6    /* type 0: a1 a2 b1 b2 mx1 my1 */
@@ -86,29 +101,29 @@ typedef struct {
     uint16_t fit_pixels;           /* pixels inside the model's support in that iteration */
 } ss_fit_t;
 
-void ss_default_params(ss_params_t *p);
-void ss_derive(const ss_params_t *p, ss_derived_t *d);
+void ss_default_params(SS_XD ss_params_t *p);
+void ss_derive(const SS_XD ss_params_t *p, SS_XD ss_derived_t *d) SS_REENT;
 
 /* Dark level: the smallest mean of 32 blocks of 8 pixels. */
-uint16_t ss_background(const uint16_t *image);
+uint16_t ss_background(const SS_XD uint16_t *image);
 /* Physical peaks of image - bg (clipped at 0). */
-void ss_segment(const uint16_t *image, uint16_t bg, uint8_t peak_pct, uint8_t dip_pct, ss_peaks_t *out);
+void ss_segment(const SS_XD uint16_t *image, uint16_t bg, uint8_t peak_pct, uint8_t dip_pct, SS_XD ss_peaks_t *out);
 /* Eq. 5 over the five (four peaks) or four (three peaks) cases. Returns SS_OK or a fault. */
-uint8_t ss_assign(const ss_peaks_t *pk, const ss_derived_t *d, real_t spacing_tol_px, ss_assign_t *out);
+uint8_t ss_assign(const SS_XD ss_peaks_t *pk, const SS_XD ss_derived_t *d, real_t spacing_tol_px, SS_XD ss_assign_t *out) SS_REENT;
 /* NLSQ start from the assignment (sub-pixel peak interpolation, pair-averaged). */
-void ss_nlsq_init(const uint16_t *image, uint16_t bg, const ss_peaks_t *pk, const ss_assign_t *as,
-                  const ss_derived_t *d, ss_fit_t *fit);
+void ss_nlsq_init(const SS_XD uint16_t *image, uint16_t bg, const SS_XD ss_peaks_t *pk, const SS_XD ss_assign_t *as,
+                  const SS_XD ss_derived_t *d, SS_XD ss_fit_t *fit) SS_REENT;
 /* One iteration: S = Q^T Q and T = Q^T dbeta row by row, LU solve, update.
  * Returns SS_OK, SS_FAULT_SINGULAR or SS_FAULT_DIVERGED; sets fit->converged. */
-uint8_t ss_nlsq_iterate(const uint16_t *image, uint16_t bg, const ss_derived_t *d, real_t tol_px, ss_fit_t *fit);
+uint8_t ss_nlsq_iterate(const SS_XD uint16_t *image, uint16_t bg, const SS_XD ss_derived_t *d, real_t tol_px, SS_XD ss_fit_t *fit);
 /* Rational peak model (eq. 18) and its derivative at offset u (pixels); 0 when
  * |u| >= PEAK_UMAX. Returns 1 inside the support. */
-uint8_t ss_model(real_t u, real_t *f, real_t *df);
+uint8_t ss_model(real_t u, SS_XD real_t *f, SS_XD real_t *df);
 /* Eqs. 15-16 from the mean pair positions (pixels). Returns SS_OK or SS_FAULT_FIELD. */
-uint8_t ss_optics(const ss_params_t *p, const ss_derived_t *d, real_t m_x, real_t m_y, real_t *s0);
+uint8_t ss_optics(const SS_XD ss_params_t *p, const SS_XD ss_derived_t *d, real_t m_x, real_t m_y, SS_XD real_t *s0) SS_REENT;
 /* Solves the n x n system a x = b in place (b becomes x) by LU with partial
  * pivoting; a is n x n row-major with row stride SS_MAX_PARAMS. Returns 0 if singular. */
-uint8_t ss_lu_solve(real_t a[][SS_MAX_PARAMS], real_t *b, uint8_t n);
+uint8_t ss_lu_solve(SS_XD real_t (*a)[SS_MAX_PARAMS], SS_XD real_t *b, uint8_t n) SS_REENT;
 
 /* The whole chain on one image (the host reference; the firmware runs the steps with
  * its stage markers in between). */
@@ -122,6 +137,8 @@ typedef struct {
     real_t rms;
     real_t s0[3];
 } ss_result_t;
-void ss_process(const uint16_t *image, const ss_params_t *p, const ss_derived_t *d, ss_result_t *r);
+#ifndef __SDCC
+void ss_process(const SS_XD uint16_t *image, const SS_XD ss_params_t *p, const SS_XD ss_derived_t *d, SS_XD ss_result_t *r);
+#endif
 
 #endif

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "error_stats.h"
 #include "optics.h"
 
 namespace ss411 {
@@ -38,19 +39,7 @@ const char* fault_name(unsigned fault);
 }  // namespace ss411
 
 namespace ss411 {
-
-// Errors against truth over a field of view: the plain mean and the solid-angle
-// weighted mean (frames binned in rings of off-axis angle, each ring's mean error
-// weighted by the ring's solid angle, so the sampling density in angle does not bias
-// it; rings without frames are left out and the weights renormalised).
-struct ErrorStats {
-    size_t count = 0;
-    double mean_deg = 0, weighted_mean_deg = 0, rms_deg = 0, median_deg = 0, p95_deg = 0, max_deg = 0;
-};
-struct ErrorSample {
-    iss::optics::Vec3 truth;
-    double error_deg;
-};
-ErrorStats error_stats(const std::vector<ErrorSample>& samples, double ring_deg = 5.0);
-
+using iss::optics::error_stats;
+using iss::optics::ErrorSample;
+using iss::optics::ErrorStats;
 }  // namespace ss411

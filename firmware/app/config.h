@@ -1,0 +1,46 @@
+/* SS-411 firmware configuration: defaults, the copy in flash (with its CRC), and the
+   quantities derived from it. */
+#ifndef SS411_CONFIG_H
+#define SS411_CONFIG_H
+
+#include <stdint.h>
+
+#include "ss411.h"
+
+#define CONFIG_PAGE 0x7A00u      /* one 512-byte flash page */
+#define PATCH_FIRST 0x7000u      /* patch area: 0x7000-0x79FF, five pages */
+#define PATCH_END 0x7A00u
+#define CONFIG_MAGIC 0x5353u     /* "SS" */
+#define CONFIG_VERSION 1
+
+#define MODE_ON_SYNC 0           /* measure only when SYNC arrives */
+#define MODE_CONTINUOUS 1        /* measure back to back; SYNC restarts at once */
+
+typedef struct {
+    uint16_t magic;
+    uint8_t version;
+    uint8_t mode;
+    uint16_t exposure_us;        /* 0: automatic */
+    uint16_t exposure_max_us;    /* auto-exposure ceiling */
+    uint16_t target_counts;      /* auto-exposure: brightest pixel above the dark level */
+    uint16_t min_counts;         /* below this the image is too dark for a fix */
+    ss_params_t algo;
+    uint16_t crc;                /* CRC-16/MCRF4XX of the bytes before it */
+} fw_config_t;
+
+extern __xdata fw_config_t cfg;
+extern __xdata ss_derived_t derived;
+extern uint8_t cfg_source;       /* 0 defaults, 1 flash */
+
+void config_defaults(void);
+/* Loads the flash copy when its magic, version and CRC check out; else defaults. */
+void config_load(void);
+/* Erases the page and writes the configuration; returns 1 when the read-back matches. */
+uint8_t config_save(void);
+void config_apply(void);
+
+uint16_t crc16_update(uint16_t crc, uint8_t b);
+uint16_t crc16_xram(const __xdata uint8_t *p, uint16_t n);
+uint16_t crc16_flash(uint16_t addr, uint16_t n);
+
+#endif

@@ -1,0 +1,251 @@
+/* SS-411 firmware: C8051F411 start-up, detector clocking, ADC0, UART0 and flash. */
+#include "hal.h"
+
+#include <C8051F410.h>
+
+/* Watchdog off before anything else: SDCC's start-up hook runs before the C
+   initialisation (which may take longer than the watchdog's reset timeout). */
+unsigned char _sdcc_external_startup(void)
+{
+    PCA0MD &= 0xBF;          /* WDTE = 0 */
+    return 0;
+}
+
+void stage_begin(uint8_t id) { IDA0H = 0x80 | id; }
+void stage_end(uint8_t id) { IDA0H = id; }
+
+static void clock_49mhz(void)
+{
+    uint8_t i;
+    OSCICN = 0x87;          /* internal oscillator, divide by 1: 24.5 MHz */
+    PFE0CN &= 0xDF;
+    FLSCL = 0x10;           /* FLRT: flash read timing for SYSCLK above 25 MHz, first */
+    PFE0CN |= 0x20;
+    CLKMUL = 0x00;          /* MULSEL = IntOsc / 2, MULDIV = x1: 4 x 12.25 = 49 MHz */
+    CLKMUL |= 0x80;         /* MULEN */
+    for (i = 0; i < 40; i++) {
+    }                        /* > 5 us at 24.5 MHz */
+    CLKMUL |= 0xC0;         /* MULINIT */
+    while (!(CLKMUL & 0x20)) {
+    }                        /* MULRDY */
+    CLKSEL = 0x02;          /* SYSCLK = clock multiplier */
+}
+
+void hal_init(void)
+{
+    clock_49mhz();
+    /* VDD monitor on at the high threshold and as a reset source: flash writes need it */
+    VDM0CN = 0xA0;
+    RSTSRC = 0x02;
+    /* Ports: P0.4 TX push-pull; P1.0 SI and P1.1 CLK push-pull, low; P1.4/P1.5 analog */
+    P1_0 = 0;
+    P1_1 = 0;
+    P0MDOUT |= 0x10;
+    P1MDOUT |= 0x03;
+    P1MDIN &= 0xCF;
+    P1SKIP |= 0x33;
+    XBR0 = 0x01;            /* UART0 on P0.4/P0.5 */
+    XBR1 = 0x40;            /* crossbar on, weak pull-ups on */
+    /* Timer 1: UART0 baud, SYSCLK / (2 x 213) = 115023 Bd (-0.15 %);
+       Timer 0: 16-bit exposure timer at SYSCLK / 48 */
+    CKCON = 0x08 | 0x02;    /* T1M = SYSCLK, SCA = SYSCLK / 48, T0M = prescaled */
+    TMOD = 0x21;
+    TH1 = 256 - 213;
+    TL1 = TH1;
+    TR1 = 1;
+    SCON0 = 0x10;           /* 8N1, REN0 */
+    /* ADC0: 2.2 V reference with the temperature sensor on; SAR = 49 MHz / 17 = 2.88 MHz;
+       pre-tracking so that a conversion samples at its start */
+    REF0CN = 0x17;
+    ADC0CF = 0x80;          /* AD0SC = 16 */
+    ADC0TK = 0xFB;
+    ADC0CN = 0x80;
+    ES0 = 1;
+    EA = 1;
+}
+
+/* ---- Detector ------------------------------------------------------------ */
+
+/* A CLK pulse of 3 SYSCLK high (61 ns >= 50 ns); the loops make the period > 125 ns. */
+#define CLK_PULSE()  do { P1_1 = 1; __asm nop __endasm; P1_1 = 0; } while (0)
+
+static uint16_t convert(uint8_t mux)
+{
+    uint8_t lo;
+    ADC0MX = mux;
+    AD0INT = 0;
+    AD0BUSY = 1;
+    while (!AD0INT) {
+    }
+    lo = ADC0L;
+    return ((uint16_t)ADC0H << 8) | lo;
+}
+
+void det_flush(void)
+{
+    uint8_t k;
+    P1_0 = 1;
+    CLK_PULSE();            /* clock 1 samples SI */
+    P1_0 = 0;
+    for (k = 1; k < 129; k++) CLK_PULSE();
+}
+
+uint16_t det_acquire(uint16_t exposure_us, uint16_t *image)
+{
+    uint16_t ticks, top = 0, v;
+    uint8_t k;
+    if (exposure_us < EXPOSURE_MIN_US) exposure_us = EXPOSURE_MIN_US;
+    if (exposure_us > EXPOSURE_MAX_US) exposure_us = EXPOSURE_MAX_US;
+    /* Timer 0 runs at 49 MHz / 48 = 1.0208 ticks per us */
+    ticks = exposure_us - EXPOSURE_MIN_US + 1;
+    ticks += ticks / 48;
+    TR0 = 0;
+    TF0 = 0;
+    TMR0 = (uint16_t)(0 - ticks);
+    /* The flush readout resets the integrators; integration starts at its clock 18
+       (docs/BOARD.md) and ends at the next SI. */
+    P1_0 = 1;
+    CLK_PULSE();
+    P1_0 = 0;
+    for (k = 1; k < 18; k++) CLK_PULSE();
+    TR0 = 1;
+    for (; k < 129; k++) CLK_PULSE();
+    while (!TF0) {
+    }
+    TR0 = 0;
+    /* SI ends the integration; clock 1 puts pixels 0 and 128 on AO1 and AO2 */
+    P1_0 = 1;
+    CLK_PULSE();
+    P1_0 = 0;
+    for (k = 0; k < 128; k++) {
+        v = convert(0x0C);   /* AO1 on P1.4: pixel k */
+        image[k] = v;
+        if (v > top) top = v;
+        v = convert(0x0D);   /* AO2 on P1.5: pixel 128 + k */
+        image[128 + k] = v;
+        if (v > top) top = v;
+        CLK_PULSE();         /* next pixel; the 129th clock ends the readout */
+    }
+    return top;
+}
+
+int16_t hal_temperature(void)
+{
+    /* DS 5.x: V = 0.900 V + 2.95 mV/degC x T; one code is 2200/4096 mV */
+    uint32_t mv100 = (uint32_t)convert(0x18) * 220000UL / 4096;  /* 0.01 mV */
+    int32_t t = ((int32_t)mv100 - 90000L) * 10 / 295;            /* 0.1 degC */
+    return (int16_t)t;
+}
+
+/* ---- UART0 --------------------------------------------------------------- */
+
+#define TX_SIZE 128
+static __xdata uint8_t tx_ring[TX_SIZE];
+static volatile uint8_t tx_head, tx_tail, tx_busy;
+
+__xdata uint8_t rx_buf[RX_MAX];
+volatile uint8_t rx_len, rx_ready;
+volatile uint16_t rx_errors;
+static uint8_t rx_pos, rx_esc, rx_bad, rx_sync;
+
+void uart0_isr(void) __interrupt(4)
+{
+    if (RI0) {
+        uint8_t c = SBUF0;
+        RI0 = 0;
+        if (c == 0xC0) {
+            /* FEND: ends a frame and opens the next; empty frames are ignored */
+            if (rx_sync && rx_pos) {
+                if (rx_bad || rx_ready)
+                    rx_errors++;
+                else {
+                    rx_len = rx_pos;
+                    rx_ready = 1;
+                }
+            }
+            rx_sync = 1;
+            rx_pos = 0;
+            rx_esc = 0;
+            rx_bad = 0;
+        } else if (rx_sync) {
+            if (rx_esc) {
+                rx_esc = 0;
+                if (c == 0xDC)
+                    c = 0xC0;
+                else if (c == 0xDD)
+                    c = 0xDB;
+                else
+                    rx_bad = 1;
+            } else if (c == 0xDB) {
+                rx_esc = 1;
+                goto done;
+            }
+            if (rx_pos < RX_MAX) {
+                if (!rx_ready) rx_buf[rx_pos] = c;
+                rx_pos++;
+            } else {
+                rx_bad = 1;  /* oversized */
+            }
+        }
+    }
+done:
+    if (TI0) {
+        TI0 = 0;
+        if (tx_head != tx_tail) {
+            SBUF0 = tx_ring[tx_tail];
+            tx_tail = (tx_tail + 1) & (TX_SIZE - 1);
+        } else {
+            tx_busy = 0;
+        }
+    }
+}
+
+void uart_put(uint8_t c)
+{
+    uint8_t next = (tx_head + 1) & (TX_SIZE - 1);
+    while (next == tx_tail) {
+    }                        /* full: the ISR drains it */
+    ES0 = 0;
+    if (!tx_busy) {
+        tx_busy = 1;
+        SBUF0 = c;
+    } else {
+        tx_ring[tx_head] = c;
+        tx_head = next;
+    }
+    ES0 = 1;
+}
+
+uint8_t uart_tx_idle(void) { return !tx_busy; }
+
+/* ---- Flash --------------------------------------------------------------- */
+
+void flash_erase_page(uint16_t addr)
+{
+    uint8_t ea = EA;
+    EA = 0;
+    FLKEY = 0xA5;
+    FLKEY = 0xF1;
+    PSCTL = 0x03;           /* PSWE | PSEE */
+    *(__xdata uint8_t *)addr = 0;
+    PSCTL = 0x00;
+    EA = ea;
+}
+
+void flash_write(uint16_t addr, const __xdata uint8_t *src, uint16_t n)
+{
+    uint8_t ea = EA;
+    while (n--) {
+        EA = 0;
+        FLKEY = 0xA5;
+        FLKEY = 0xF1;
+        PSCTL = 0x01;       /* PSWE */
+        *(__xdata uint8_t *)addr = *src;
+        PSCTL = 0x00;
+        EA = ea;
+        addr++;
+        src++;
+    }
+}
+
+uint8_t flash_read(uint16_t addr) { return *(__code uint8_t *)addr; }

@@ -1,0 +1,48 @@
+/* SS-411 firmware: the hardware layer on the C8051F411 (docs/BOARD.md for the wiring). */
+#ifndef SS411_HAL_H
+#define SS411_HAL_H
+
+#include <stdint.h>
+
+#define SYSCLK_HZ 49000000UL
+
+/* Stage markers (docs/STAGES.md): one write to IDA0H while IDA0 is off. */
+#define STAGE_ACQUISITION 1
+#define STAGE_SEGMENTATION 2
+#define STAGE_ASSIGNMENT 3
+#define STAGE_NLSQ 4
+#define STAGE_OPTICS 5
+#define STAGE_PACKET 6
+#define STAGE_MEASUREMENT 7
+void stage_begin(uint8_t id);
+void stage_end(uint8_t id);
+
+void hal_init(void);
+
+/* Detector (TSL1402R on P1.0 SI, P1.1 CLK, AO1 on P1.4, AO2 on P1.5). */
+#define EXPOSURE_MIN_US 12u     /* the integration left by the flush readout itself */
+#define EXPOSURE_MAX_US 60000u  /* Timer 0 at SYSCLK/48 */
+void det_flush(void);
+/* One integration of exposure_us, then the readout into image (pixel 0 first);
+   returns the brightest code. */
+uint16_t det_acquire(uint16_t exposure_us, uint16_t *image);
+/* Board temperature from the ADC's sensor, 0.1 degC. */
+int16_t hal_temperature(void);
+
+/* UART0, 115200 8N1, interrupt driven. */
+void uart0_isr(void) __interrupt(4);
+void uart_put(uint8_t c);
+uint8_t uart_tx_idle(void);
+/* The receiver's SLIP frame buffer (nsp.c owns the decoding). */
+#define RX_MAX 160
+extern __xdata uint8_t rx_buf[RX_MAX];
+extern volatile uint8_t rx_len;       /* bytes of the completed frame */
+extern volatile uint8_t rx_ready;     /* a completed frame waits in rx_buf */
+extern volatile uint16_t rx_errors;   /* bad escapes, oversized frames, frames lost while busy */
+
+/* Flash (512-byte pages); interrupts are held off during each operation. */
+void flash_erase_page(uint16_t addr);
+void flash_write(uint16_t addr, const __xdata uint8_t *src, uint16_t n);
+uint8_t flash_read(uint16_t addr);
+
+#endif

@@ -1,0 +1,368 @@
+#include "protocol.h"
+
+#include <string.h>
+
+#include <C8051F410.h>
+
+#include "config.h"
+#include "hal.h"
+
+__xdata sun_report_t report;
+volatile uint8_t sync_pending;
+uint16_t frame_counter;
+
+/* Counters reported in TELEMETRY (docs/ICD.md). */
+static uint16_t rx_frames, bad_crc, too_short, not_for_us, nacks;
+static uint8_t last_src;
+
+/* Reply: header, data, CRC, SLIP-escaped on the fly. */
+static uint16_t tx_crc;
+
+static void tx_byte(uint8_t c)
+{
+    tx_crc = crc16_update(tx_crc, c);
+    if (c == 0xC0) {
+        uart_put(0xDB);
+        uart_put(0xDC);
+    } else if (c == 0xDB) {
+        uart_put(0xDB);
+        uart_put(0xDD);
+    } else {
+        uart_put(c);
+    }
+}
+
+static void tx_raw_escaped(uint8_t c)
+{
+    if (c == 0xC0) {
+        uart_put(0xDB);
+        uart_put(0xDC);
+    } else if (c == 0xDB) {
+        uart_put(0xDB);
+        uart_put(0xDD);
+    } else {
+        uart_put(c);
+    }
+}
+
+static void reply_begin(uint8_t code, uint8_t ack)
+{
+    stage_begin(STAGE_PACKET);
+    tx_crc = 0xFFFF;
+    uart_put(0xC0);
+    tx_byte(last_src);
+    tx_byte(NSP_ADDR);
+    tx_byte(0x80 | (ack ? 0x20 : 0) | (code & 0x1F));
+    if (!ack) nacks++;
+}
+
+static void reply_data(const __xdata uint8_t *p, uint8_t n)
+{
+    while (n--) tx_byte(*p++);
+}
+
+static void reply_u8(uint8_t v) { tx_byte(v); }
+static void reply_u16(uint16_t v)
+{
+    tx_byte(v & 0xFF);
+    tx_byte(v >> 8);
+}
+
+static void reply_end(void)
+{
+    uint16_t crc = tx_crc;
+    tx_raw_escaped(crc & 0xFF);
+    tx_raw_escaped(crc >> 8);
+    uart_put(0xC0);
+    stage_end(STAGE_PACKET);
+}
+
+static void nack(uint8_t code, uint8_t reason)
+{
+    reply_begin(code, 0);
+    reply_u8(reason);
+    reply_end();
+}
+
+static void ack_empty(uint8_t code)
+{
+    reply_begin(code, 1);
+    reply_end();
+}
+
+/* NACK reasons (docs/ICD.md) */
+#define NACK_UNKNOWN 1
+#define NACK_LENGTH 2
+#define NACK_VALUE 3
+#define NACK_CRC 4
+#define NACK_ADDRESS 5
+#define NACK_FLASH 6
+
+static uint16_t get_u16(const __xdata uint8_t *p) { return (uint16_t)p[0] | (uint16_t)p[1] << 8; }
+
+static const char ident[] = "SS-411 iss8051 firmware 1.0";
+
+static void cmd_app_telemetry(const __xdata uint8_t *d, uint8_t n)
+{
+    if (n != 1) {
+        nack(0x07, NACK_LENGTH);
+        return;
+    }
+    switch (d[0]) {
+    case 1: /* CONFIG */
+        reply_begin(0x07, 1);
+        reply_u8(1);
+        reply_u16(cfg.exposure_us);
+        reply_u8(cfg.mode);
+        reply_u8(cfg.algo.peak_pct);
+        reply_u8(cfg.algo.dip_pct);
+        reply_u8(cfg.algo.max_iter);
+        reply_data((const __xdata uint8_t *)&cfg.algo.tol_px, 4);
+        reply_u16(cfg.exposure_max_us);
+        reply_u8(cfg_source);
+        reply_end();
+        break;
+    case 2: /* HEALTH */
+        reply_begin(0x07, 1);
+        reply_u8(2);
+        reply_u16((uint16_t)hal_temperature());
+        reply_u16(rx_errors);
+        reply_u16(bad_crc);
+        reply_u16(too_short);
+        reply_u16(RSTSRC);
+        reply_end();
+        break;
+    case 3: /* SENSOR: h rho_x rho_y psi phi n pitch d_x d_y */
+        reply_begin(0x07, 1);
+        reply_u8(3);
+        reply_data((const __xdata uint8_t *)&cfg.algo.h, 36);
+        reply_end();
+        break;
+    default:
+        nack(0x07, NACK_VALUE);
+    }
+}
+
+static void cmd_app_command(__xdata uint8_t *d, uint8_t n)
+{
+    uint8_t ok = 1;
+    if (n < 1) {
+        nack(0x08, NACK_LENGTH);
+        return;
+    }
+    switch (d[0]) {
+    case 1: /* EXPOSURE u16 us, 0 = automatic */
+        if (n != 3) goto bad_length;
+        cfg.exposure_us = get_u16(d + 1);
+        if (cfg.exposure_us > EXPOSURE_MAX_US) goto bad_value;
+        break;
+    case 2: /* MODE u8 */
+        if (n != 2) goto bad_length;
+        if (d[1] > MODE_CONTINUOUS) goto bad_value;
+        cfg.mode = d[1];
+        break;
+    case 3: /* THRESHOLD peak_pct u8, dip_pct u8 */
+        if (n != 3) goto bad_length;
+        if (d[1] < 1 || d[1] > 99 || d[2] < 1 || d[2] > 99) goto bad_value;
+        cfg.algo.peak_pct = d[1];
+        cfg.algo.dip_pct = d[2];
+        break;
+    case 4: /* SAVE_CONFIG */
+        if (n != 1) goto bad_length;
+        ok = config_save();
+        if (!ok) {
+            nack(0x08, NACK_FLASH);
+            return;
+        }
+        break;
+    case 5: /* SOLVER max_iter u8, tol_px f32 */
+    {
+        float tol;
+        if (n != 6) goto bad_length;
+        memcpy(&tol, d + 2, 4);
+        if (d[1] < 1 || !(tol > 0.0f) || !(tol < 1.0f)) goto bad_value;
+        cfg.algo.max_iter = d[1];
+        cfg.algo.tol_px = tol;
+        break;
+    }
+    case 6: /* SENSOR: 9 x f32 (h rho_x rho_y psi phi n pitch d_x d_y) */
+    {
+        float h, n_glass, pitch;
+        if (n != 37) goto bad_length;
+        memcpy(&h, d + 1, 4);
+        memcpy(&n_glass, d + 21, 4);
+        memcpy(&pitch, d + 25, 4);
+        if (!(h > 0.0f) || !(n_glass >= 1.0f) || !(pitch > 0.0f)) goto bad_value;
+        memcpy(&cfg.algo.h, d + 1, 36);
+        config_apply();
+        break;
+    }
+    case 7: /* DEFAULTS */
+        if (n != 1) goto bad_length;
+        config_defaults();
+        config_apply();
+        break;
+    case 8: /* EXPOSURE_LIMITS max_us u16, target u16, min u16 */
+        if (n != 7) goto bad_length;
+        if (get_u16(d + 1) < EXPOSURE_MIN_US || get_u16(d + 1) > EXPOSURE_MAX_US || get_u16(d + 3) > 3600) goto bad_value;
+        cfg.exposure_max_us = get_u16(d + 1);
+        cfg.target_counts = get_u16(d + 3);
+        cfg.min_counts = get_u16(d + 5);
+        break;
+    default:
+        goto bad_value;
+    }
+    ack_empty(0x08);
+    return;
+bad_length:
+    nack(0x08, NACK_LENGTH);
+    return;
+bad_value:
+    nack(0x08, NACK_VALUE);
+}
+
+/* PATCH: addr u16, data (1..RX_MAX-9 bytes), crc u16 of data. The data's CRC is checked
+   before anything is written; a chunk that starts a page erases it first; the flash
+   is read back and its CRC checked before the ACK. */
+static void cmd_patch(__xdata uint8_t *d, uint8_t n)
+{
+    uint16_t addr, len, crc;
+    if (n < 5) {
+        nack(0x0B, NACK_LENGTH);
+        return;
+    }
+    addr = get_u16(d);
+    len = n - 4;
+    crc = get_u16(d + 2 + len);
+    if (crc16_xram(d + 2, len) != crc) {
+        nack(0x0B, NACK_CRC);
+        return;
+    }
+    if (addr < PATCH_FIRST || addr + len > PATCH_END || addr + len < addr) {
+        nack(0x0B, NACK_ADDRESS);
+        return;
+    }
+    if ((addr & 0x1FF) == 0) flash_erase_page(addr);
+    flash_write(addr, d + 2, len);
+    if (crc16_flash(addr, len) != crc) {
+        nack(0x0B, NACK_FLASH);
+        return;
+    }
+    reply_begin(0x0B, 1);
+    reply_u16(crc);
+    reply_end();
+}
+
+static void cmd_sun_vector(void)
+{
+    reply_begin(0x09, 1);
+    reply_data((const __xdata uint8_t *)&report, sizeof(report));
+    reply_end();
+}
+
+static void cmd_telemetry(void)
+{
+    reply_begin(0x04, 1);
+    reply_u16(frame_counter);
+    reply_u16(rx_frames);
+    reply_u16(rx_errors);
+    reply_u16(bad_crc);
+    reply_u16(too_short);
+    reply_u16(not_for_us);
+    reply_u16(nacks);
+    reply_u16(report.exposure_us);
+    reply_u16((uint16_t)report.temperature);
+    reply_end();
+}
+
+void nsp_poll(void)
+{
+    uint8_t n, code, poll;
+    __xdata uint8_t *d;
+    if (!rx_ready) return;
+    n = rx_len;
+    if (n < 5) {
+        too_short++;
+        goto done;
+    }
+    if (crc16_xram(rx_buf, n) != 0) {
+        bad_crc++;
+        goto done;
+    }
+    if (rx_buf[0] != NSP_ADDR) {
+        not_for_us++;
+        goto done;
+    }
+    rx_frames++;
+    last_src = rx_buf[1];
+    code = rx_buf[2] & 0x1F;
+    poll = rx_buf[2] & 0x80;
+    d = rx_buf + 3;
+    n -= 5;
+    if (!poll) {
+        /* no reply wanted: only SYNC acts without one */
+        if (code == 0x0A && n == 0) sync_pending = 1;
+        goto done;
+    }
+    switch (code) {
+    case 0x00: /* PING */
+        if (n) goto bad_length;
+        reply_begin(0x00, 1);
+        reply_data((const __xdata uint8_t *)0, 0);
+        {
+            const char *s = ident;
+            while (*s) reply_u8((uint8_t)*s++);
+        }
+        reply_end();
+        break;
+    case 0x02: /* PEEK addr u16, length u8 (1..64): code memory */
+        if (n != 3) goto bad_length;
+        if (d[2] == 0 || d[2] > 64 || get_u16(d) + d[2] > 0x7E00u) {
+            nack(code, NACK_VALUE);
+            break;
+        }
+        reply_begin(0x02, 1);
+        {
+            uint16_t a = get_u16(d);
+            uint8_t k;
+            for (k = 0; k < d[2]; k++) reply_u8(flash_read(a + k));
+        }
+        reply_end();
+        break;
+    case 0x04:
+        if (n) goto bad_length;
+        cmd_telemetry();
+        break;
+    case 0x06: /* CRC of the application area 0x0000-0x6FFF */
+        if (n) goto bad_length;
+        reply_begin(0x06, 1);
+        reply_u16(crc16_flash(0, PATCH_FIRST));
+        reply_end();
+        break;
+    case 0x07:
+        cmd_app_telemetry(d, n);
+        break;
+    case 0x08:
+        cmd_app_command(d, n);
+        break;
+    case 0x09:
+        if (n) goto bad_length;
+        cmd_sun_vector();
+        break;
+    case 0x0A:
+        if (n) goto bad_length;
+        sync_pending = 1;
+        ack_empty(0x0A);
+        break;
+    case 0x0B:
+        cmd_patch(d, n);
+        break;
+    default:
+        nack(code, NACK_UNKNOWN);
+    }
+    goto done;
+bad_length:
+    nack(code, NACK_LENGTH);
+done:
+    rx_ready = 0;
+}
