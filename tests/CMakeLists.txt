@@ -16,3 +16,10 @@ gtest_discover_tests(iss8051_tests DISCOVERY_TIMEOUT 60)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/diff/CMakeLists.txt)
   add_subdirectory(diff)
 endif()
+
+# The SS-411 firmware on the 800-frame regression set against the host reference.
+add_test(NAME ss411_regression
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/firmware/ss411_regression.py
+                 --iss $<TARGET_FILE:iss8051> --ref $<TARGET_FILE:ss411_ref>
+                 --image ${SS411_ASM_IHX} --frames ${PROJECT_SOURCE_DIR}/traces/regression_800.frames)
+set_tests_properties(ss411_regression PROPERTIES TIMEOUT 900)

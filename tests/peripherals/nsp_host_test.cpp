@@ -22,7 +22,7 @@ constexpr uint64_t kByte = 10 * kBit;
 
 // Answers as device 0x40: PING -> "SS-411 sim"; TELEMETRY -> silence; APP_TELEMETRY ->
 // two frames (P/F = 0 with the ID, then P/F = 1 with the CONFIG values); SUN_VECTOR ->
-// a fixed 25-byte vector with C0 and DB in it; code 0x0C -> a reply with PING's code (a
+// a fixed 34-byte vector (docs/ICD.md) with C0 and DB in it; code 0x0C -> a reply with PING's code (a
 // mismatch); anything else -> NACK. Frames without poll, with a bad CRC or too short are
 // dropped.
 const char* kResponder = R"(
@@ -51,9 +51,10 @@ __bit esc, bad;
 unsigned int crc;
 
 const __code unsigned char id[] = {'S','S','-','4','1','1',' ','s','i','m'};
-const __code unsigned char sun[25] = {0x00,0x00,0x00,0x3F, 0x00,0x00,0x00,0xBF, 0xF3,0x04,0x35,0x3F,
-                                      0x01,0x03,0x04, 0x00,0x00,0x80,0x3E, 0xDB,0x01, 0xFA,0x00, 0xC0,0x00};
-const __code unsigned char cfg[5] = {0xDB,0x01, 0x02, 0x0A,0x00};
+const __code unsigned char sun[34] = {0x00,0x00,0x00,0x3F, 0x00,0x00,0x00,0xBF, 0xF3,0x04,0x35,0x3F,
+                                      0x01,0x00,0x03,0x04, 0x00,0x00,0x80,0x3E, 0xDB,0x01, 0xFA,0x00, 0xC0,0x00,
+                                      0x00,0x00,0xF1,0x42, 0x00,0x80,0xC6,0x42};
+const __code unsigned char cfg[13] = {0xDB,0x01, 0x01, 25, 33, 10, 0x00,0x00,0x80,0x3F, 0x20,0x4E, 1};
 const __code unsigned char one[1] = {0x01};
 
 unsigned char _sdcc_external_startup(void) { PCA0MD &= ~0x40; OSCICN = 0x87; return 0; }
@@ -388,6 +389,9 @@ TEST(NspHost, DefaultScheduleRequestsASunVectorPerSceneFrame) {
         EXPECT_EQ(f["exposure_us"], 475) << "DB 01 escaped on the wire";
         EXPECT_NEAR(f["temperature_c"].get<double>(), 25.0, 1e-12);
         EXPECT_EQ(f["frame"], 192) << "C0 00 escaped on the wire";
+        EXPECT_EQ(f["fault"], 0);
+        EXPECT_DOUBLE_EQ(f["m_x"].get<double>(), 120.5);
+        EXPECT_DOUBLE_EQ(f["m_y"].get<double>(), 99.25);
         EXPECT_EQ(rep[k]["crc"], "ok");
     }
     EXPECT_EQ(t.host.report()["rx"]["rejected"]["bad_crc"], 0);
@@ -411,7 +415,7 @@ TEST(NspHost, WithoutAFrameSourcePerFrameRepeatsEveryHorizon) {
 TEST(NspHost, MultiFrameReplyIsConcatenatedUntilTheFinalBit) {
     HostBench t;
     t.host.set_schedule(parse_nsp_script("at 1ms APP_TELEMETRY id=1\n"));
-    t.run_until(4e-3);
+    t.run_until(6e-3);
     const auto p = t.packets();
     ASSERT_EQ(p.size(), 3u) << p.dump(1);
     EXPECT_EQ(p[0]["fields"]["id"], 1);
@@ -424,8 +428,10 @@ TEST(NspHost, MultiFrameReplyIsConcatenatedUntilTheFinalBit) {
     EXPECT_EQ(f["item"], "CONFIG");
     EXPECT_EQ(f["id"], 1);
     EXPECT_EQ(f["exposure_us"], 475);
-    EXPECT_EQ(f["mode"], 2);
-    EXPECT_EQ(f["threshold"], 10);
+    EXPECT_EQ(f["mode"], 1);
+    EXPECT_EQ(f["peak_pct"], 25);
+    EXPECT_EQ(f["dip_pct"], 33);
+    EXPECT_EQ(f["exposure_max_us"], 20000);
     EXPECT_GE(p[2]["start_cycle"].get<uint64_t>(), p[1]["end_cycle"].get<uint64_t>());
     const auto& tr = t.host.transactions().at(0);
     EXPECT_EQ(tr.reply_frames, 2u);

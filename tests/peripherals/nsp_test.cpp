@@ -263,9 +263,9 @@ TEST(NspMalformed, RandomNoiseNeverCrashesAndEveryFrameIsAccountedFor) {
 }
 
 TEST(NspTable, SunVectorReplyDecodesEveryField) {
-    const Bytes data = cat({f32(0.5f), f32(-0.5f), f32(0.70710677f), {0x01, 0x03, 0x04}, f32(0.25f),
-                            {0xDB, 0x01, 0xFA, 0x00, 0xC0, 0x00}});
-    ASSERT_EQ(data.size(), 25u);
+    const Bytes data = cat({f32(0.5f), f32(-0.5f), f32(0.70710677f), {0x01, 0x00, 0x03, 0x04}, f32(0.25f),
+                            {0xDB, 0x01, 0xFA, 0x00, 0xC0, 0x00}, f32(120.5f), f32(99.25f)});
+    ASSERT_EQ(data.size(), 34u);  // docs/ICD.md
     const Packet p{0x11, 0x40, 0xA0 | code::kSunVector, data};
     const auto j = provisional_commands().decode(p, true);
     EXPECT_DOUBLE_EQ(j["x"].get<double>(), 0.5);
@@ -278,6 +278,9 @@ TEST(NspTable, SunVectorReplyDecodesEveryField) {
     EXPECT_EQ(j["exposure_us"], 475);
     EXPECT_NEAR(j["temperature_c"].get<double>(), 25.0, 1e-12);
     EXPECT_EQ(j["frame"], 192);
+    EXPECT_EQ(j["fault"], 0);
+    EXPECT_DOUBLE_EQ(j["m_x"].get<double>(), 120.5);
+    EXPECT_DOUBLE_EQ(j["m_y"].get<double>(), 99.25);
     EXPECT_FALSE(j.contains("extra"));
     EXPECT_FALSE(j.contains("truncated"));
 }
@@ -307,15 +310,22 @@ TEST(NspTable, ShortLongUnknownAndNackRepliesStayReadable) {
 
 TEST(NspTable, AppItemsDecodeByIdAndUnknownIdsAsHex) {
     const auto& t = provisional_commands();
-    auto j = t.decode({0x11, 0x40, 0xA7, {0x01, 0xDB, 0x01, 0x02, 0x0A, 0x00}}, true);
+    auto j = t.decode({0x11, 0x40, 0xA7, {0x01, 0xDB, 0x01, 0x01, 25, 33, 10, 0x00, 0x00, 0x80, 0x3F, 0x20, 0x4E, 1}},
+                      true);
     EXPECT_EQ(j["item"], "CONFIG");
     EXPECT_EQ(j["id"], 1);
     EXPECT_EQ(j["exposure_us"], 475);
-    EXPECT_EQ(j["mode"], 2);
-    EXPECT_EQ(j["threshold"], 10);
-    j = t.decode({0x40, 0x11, 0x88, {0x03, 0x0A, 0x00}}, false);
+    EXPECT_EQ(j["mode"], 1);
+    EXPECT_EQ(j["peak_pct"], 25);
+    EXPECT_EQ(j["dip_pct"], 33);
+    EXPECT_EQ(j["max_iter"], 10);
+    EXPECT_DOUBLE_EQ(j["tol_px"].get<double>(), 1.0);
+    EXPECT_EQ(j["exposure_max_us"], 20000);
+    EXPECT_EQ(j["from_flash"], 1);
+    j = t.decode({0x40, 0x11, 0x88, {0x03, 25, 33}}, false);
     EXPECT_EQ(j["item"], "THRESHOLD");
-    EXPECT_EQ(j["threshold"], 10);
+    EXPECT_EQ(j["peak_pct"], 25);
+    EXPECT_EQ(j["dip_pct"], 33);
     j = t.decode({0x40, 0x11, 0x88, {0x77, 0x0A, 0x00}}, false);
     EXPECT_EQ(j, (nlohmann::json{{"id", 0x77}, {"values", "0A 00"}}));
     // PATCH: the hex field takes what the trailing CRC leaves.
