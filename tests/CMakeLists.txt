@@ -23,3 +23,4 @@ add_test(NAME ss411_regression
                  --iss $<TARGET_FILE:iss8051> --ref $<TARGET_FILE:ss411_ref>
                  --image ${SS411_ASM_IHX} --frames ${PROJECT_SOURCE_DIR}/traces/regression_800.frames)
 set_tests_properties(ss411_regression PROPERTIES TIMEOUT 900)
+add_dependencies(iss8051_tests ss411_firmware)

@@ -3,11 +3,16 @@
 
 #include <C8051F410.h>
 
+static void clock_49mhz(void);
+
 /* Watchdog off before anything else: SDCC's start-up hook runs before the C
-   initialisation (which may take longer than the watchdog's reset timeout). */
+   initialisation (which may take longer than the watchdog's reset timeout). The clock
+   goes to 49 MHz here too: at the reset clock (191 kHz) clearing and initialising the
+   1.5 kB of XRAM variables would take about 80 ms. */
 unsigned char _sdcc_external_startup(void)
 {
     PCA0MD &= 0xBF;          /* WDTE = 0 */
+    clock_49mhz();
     return 0;
 }
 
@@ -33,7 +38,6 @@ static void clock_49mhz(void)
 
 void hal_init(void)
 {
-    clock_49mhz();
     /* VDD monitor on at the high threshold and as a reset source: flash writes need it */
     VDM0CN = 0xA0;
     RSTSRC = 0x02;

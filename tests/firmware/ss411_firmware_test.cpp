@@ -1,0 +1,128 @@
+// The SS-411 firmware image on the simulated board: NSP commands and their replies, bad
+// input counted and survived, patches checked by CRC, the paper's timing targets.
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "runner.h"
+
+namespace iss {
+namespace {
+
+const std::string kImage = std::string(ISS_BINARY_DIR) + "/firmware/asm/ss411_asm.ihx";
+
+std::string write_script(const std::string& name, const std::string& text) {
+    const std::string path = std::string(ISS_BINARY_DIR) + "/" + name;
+    std::ofstream(path) << text;
+    return path;
+}
+
+nlohmann::json run(const std::string& script, double seconds, bool profile = false) {
+    RunConfig c;
+    c.image = kImage;
+    c.board = true;
+    c.sun_theta_deg = 30;
+    c.sun_azimuth_deg = 40;
+    c.nsp_script_path = script;
+    c.limits.max_cycles = Cycles{static_cast<uint64_t>(seconds * 49e6)};
+    c.quiet = true;
+    c.echo_simif = false;
+    c.profile = profile;
+    c.print_tables = false;
+    const RunResult r = run_image(c);
+    EXPECT_EQ(r.exit_code, exit_status::kLimitReached) << "runs until the cycle limit";
+    return r.report;
+}
+
+// The replies (from_chip packets that answered a command), in order.
+std::vector<nlohmann::json> replies(const nlohmann::json& report) {
+    std::vector<nlohmann::json> out;
+    for (const auto& p : report["packets"])
+        if (p.value("dir", "") == "from_chip" && p.value("matched", false)) out.push_back(p);
+    return out;
+}
+
+TEST(Ss411Firmware, AnswersPingTelemetryAndConfiguration) {
+    const auto rep = run(write_script("fw_cmds.nsp", "at 20ms PING\n"
+                                                     "at 30ms APP_COMMAND id=3 peak_pct=30 dip_pct=40\n"
+                                                     "at 40ms APP_TELEMETRY id=1\n"
+                                                     "at 50ms APP_COMMAND id=3 peak_pct=0 dip_pct=40\n"
+                                                     "at 60ms CMD code=0x1F\n"
+                                                     "at 70ms APP_TELEMETRY id=3\n"),
+                         0.1);
+    const auto r = replies(rep);
+    ASSERT_EQ(r.size(), 6u) << rep["packets"].dump(1);
+    EXPECT_EQ(r[0]["command"], "PING");
+    EXPECT_EQ(r[0]["ack"], true);
+    EXPECT_EQ(r[0]["fields"]["id"], "SS-411 iss8051 firmware 1.0");
+    EXPECT_EQ(r[1]["ack"], true);
+    EXPECT_EQ(r[2]["fields"]["peak_pct"], 30);
+    EXPECT_EQ(r[2]["fields"]["dip_pct"], 40);
+    EXPECT_EQ(r[2]["fields"]["max_iter"], 10);
+    EXPECT_EQ(r[2]["fields"]["from_flash"], 0) << "erased flash: defaults";
+    EXPECT_EQ(r[3]["ack"], false) << "peak_pct 0 is out of range";
+    EXPECT_EQ(r[3]["data"], "03");
+    EXPECT_EQ(r[4]["ack"], false) << "unknown command";
+    EXPECT_EQ(r[4]["data"], "01");
+    EXPECT_NEAR(r[5]["fields"]["h"].get<double>(), 4.0e-3, 1e-9);
+    EXPECT_NEAR(r[5]["fields"]["n_glass"].get<double>(), 1.51, 1e-6);
+}
+
+TEST(Ss411Firmware, BadFramesAreDroppedCountedAndSurvived) {
+    const auto rep = run(write_script("fw_bad.nsp", "at 20ms RAW timeout=5ms 40 11 80 00 00\n"          // bad CRC
+                                                    "at 30ms RAW timeout=5ms 40 11\n"                   // too short
+                                                    "at 40ms RAW wire timeout=5ms C0 40 DB 00 11 C0\n"  // bad escape
+                                                    "at 50ms RAW crc timeout=5ms 41 11 80\n"            // not for us
+                                                    "at 60ms TELEMETRY\n"
+                                                    "at 70ms PING\n"),
+                         0.1);
+    const auto r = replies(rep);
+    ASSERT_EQ(r.size(), 2u) << rep["packets"].dump(1);
+    const auto& t = r[0]["fields"];
+    EXPECT_EQ(t["bad_crc"], 1);
+    EXPECT_EQ(t["too_short"], 1);
+    EXPECT_EQ(t["rx_errors"], 1) << "the bad escape";
+    EXPECT_EQ(t["not_for_us"], 1);
+    EXPECT_EQ(r[1]["command"], "PING");
+    EXPECT_EQ(r[1]["ack"], true) << "still answering";
+    EXPECT_EQ(rep["resets"].size(), 0u) << rep["resets"].dump();
+}
+
+TEST(Ss411Firmware, PatchIsCheckedByCrcAndReadBack) {
+    const auto rep = run(write_script("fw_patch.nsp", "at 20ms PATCH addr=0x7000 data=0102C0DB05\n"
+                                                      "at 60ms PEEK addr=0x7000 length=5\n"
+                                                      "at 70ms CMD code=0x0B hex=00700102FFFF\n"   // wrong CRC
+                                                      "at 80ms PATCH addr=0x0100 data=AA\n"),      // outside the area
+                         0.12);
+    const auto r = replies(rep);
+    ASSERT_EQ(r.size(), 4u) << rep["packets"].dump(1);
+    EXPECT_EQ(r[0]["ack"], true);
+    EXPECT_EQ(r[1]["fields"]["data"], "01 02 C0 DB 05");
+    EXPECT_EQ(r[2]["ack"], false);
+    EXPECT_EQ(r[2]["data"], "04") << "NACK: CRC";
+    EXPECT_EQ(r[3]["ack"], false);
+    EXPECT_EQ(r[3]["data"], "05") << "NACK: address";
+}
+
+TEST(Ss411Firmware, MeetsThePapersTimingAndReportsTheSun) {
+    const auto rep = run(write_script("fw_time.nsp", "every 100ms SUN_VECTOR\n"), 0.45, true);
+    const auto& stages = rep["stages"]["stages"];
+    auto stage = [&](const std::string& name) {
+        for (const auto& s : stages)
+            if (s["name"] == name) return s;
+        ADD_FAILURE() << "no stage " << name;
+        return nlohmann::json{};
+    };
+    EXPECT_LT(stage("segmentation")["ms"]["max"].get<double>(), 5.0);
+    EXPECT_LT(stage("nlsq_iteration")["ms"]["max"].get<double>(), 15.4);
+    ASSERT_GE(stage("acquisition")["count"].get<int>(), 3);
+    const auto& sv = rep["sun_vectors"];
+    EXPECT_GE(sv["valid"].get<int>(), 3);
+    EXPECT_LT(sv["error_deg"]["max"].get<double>(), 0.3);
+    EXPECT_TRUE(rep["ram"]["stack_overflows"].empty() || rep["ram"]["stack_overflows"] == 0) << rep["ram"]["stack_overflows"].dump();
+}
+
+}  // namespace
+}  // namespace iss
