@@ -470,7 +470,10 @@ RunResult run_image(const RunConfig& cfg) {
             fmt::print(stderr, "iss8051: budget {}: {}\n", budget->path, b.message);
         }
         res.report["budget"] = {{"file", budget->path}, {"violations", v}};
-        if (!violations.empty() && res.exit_code == exit_status::kRequestedStop)
+        // A firmware with an endless main loop ends at the cycle limit: that is a
+        // normal end for a budget run too, and the broken budget is what matters.
+        if (!violations.empty() &&
+            (res.exit_code == exit_status::kRequestedStop || res.exit_code == exit_status::kLimitReached))
             res.exit_code = exit_status::kBudgetExceeded;
     }
     if (host) {

@@ -24,3 +24,12 @@ add_test(NAME ss411_regression
                  --image ${SS411_ASM_IHX} --frames ${PROJECT_SOURCE_DIR}/traces/regression_800.frames)
 set_tests_properties(ss411_regression PROPERTIES TIMEOUT 900)
 add_dependencies(iss8051_tests ss411_firmware)
+
+# CI gate for the SS-411 firmware: 20 frames of the regression set against the committed
+# budget (firmware/ss411.budget.json). The run ends at its cycle limit (status 3, the
+# firmware loops forever); a broken budget gives status 6 and fails the test.
+add_test(NAME ss411_budget
+         COMMAND ${Python3_EXECUTABLE} -c "import subprocess, sys; rc = subprocess.run(sys.argv[1:]).returncode; sys.exit(0 if rc in (0, 3) else 1)"
+                 $<TARGET_FILE:iss8051> run ${SS411_ASM_IHX} --frames ${PROJECT_SOURCE_DIR}/traces/regression_800.frames
+                 --frame-period 0.15 --max-cycles 147000000 --quiet
+                 --budget ${PROJECT_SOURCE_DIR}/firmware/ss411.budget.json)
