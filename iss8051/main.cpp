@@ -114,6 +114,7 @@ int main(int argc, char** argv) {
     cmp->add_option("--simif", simif, "XDATA address of the simulator interface");
     cmp->add_option("--sun", sun, "sun direction THETA,AZIMUTH in degrees (attaches the board)");
     cmp->add_option("--frames", cfg.frames_path, "play this frame file (attaches the board)");
+    cmp->add_option("--frame-period", cfg.frame_period_s, "seconds per frame of --frames (default 0.2)");
     cmp->add_flag("--ideal-detector", cfg.ideal_detector, "a noiseless detector");
     cmp->add_option("--report", cfg.report_path, "write both run reports as JSON");
 
