@@ -18,20 +18,7 @@ static uint8_t last_src;
 /* Reply: header, data, CRC, SLIP-escaped on the fly. */
 static uint16_t tx_crc;
 
-static void tx_byte(uint8_t c)
-{
-    tx_crc = crc16_update(tx_crc, c);
-    if (c == 0xC0) {
-        uart_put(0xDB);
-        uart_put(0xDC);
-    } else if (c == 0xDB) {
-        uart_put(0xDB);
-        uart_put(0xDD);
-    } else {
-        uart_put(c);
-    }
-}
-
+/* One byte on the wire, SLIP-escaped. */
 static void tx_raw_escaped(uint8_t c)
 {
     if (c == 0xC0) {
@@ -43,6 +30,13 @@ static void tx_raw_escaped(uint8_t c)
     } else {
         uart_put(c);
     }
+}
+
+/* A packet byte: counted in the CRC, then sent. */
+static void tx_byte(uint8_t c)
+{
+    tx_crc = crc16_update(tx_crc, c);
+    tx_raw_escaped(c);
 }
 
 static void reply_begin(uint8_t code, uint8_t ack)
@@ -308,7 +302,6 @@ void nsp_poll(void)
     case 0x00: /* PING */
         if (n) goto bad_length;
         reply_begin(0x00, 1);
-        reply_data((const __xdata uint8_t *)0, 0);
         {
             const char *s = ident;
             while (*s) reply_u8((uint8_t)*s++);
