@@ -50,20 +50,24 @@
 ;   +1 more if rounding carries out of the mantissa). The fast path requires X in
 ;   [128, 379], so that every outcome is in [1, 254]; outside it, X <= 125 is an
 ;   underflow, X >= 382 an overflow, and the four boundary sums run the same
-;   multiply with a neutral exponent and fix the exponent afterwards.
+;   multiply with a neutral exponent and fix the exponent afterwards. The fast
+;   path keeps X mod 256 and adds the bias (129, +1 if normalised) when it packs:
+;   the checks then cost no arithmetic below 256 (one JNB) and one ADD above.
 ;
 ; TIMING (SYSCLK cycles, CIP-51 Table 10.1, LCALL and RET included; measured by
 ;   tests/firmware/fsmul_test.cpp and bench/fsmul_bench.cpp)
-;   Normal operands: 186 (product >= 2, rounded down) to 292, mean 198 on operands
-;   within 2^+-24 of 1 and on uniform random normal operands; +6 or +7 to round up,
-;   +10 when the product is below 2, +7 when ea + eb >= 256, about +60 for the ~2 %
-;   of calls that compute the low part exactly. +-0 operand: 33 (a) or 55 (b).
-;   The 8 MUL AB cost 32; with their operand loads and the additions, 108.
-;   SDCC 4.2's library routine takes 300 on the same operands (and is not
-;   correctly rounded). Code size: 443 bytes.
+;   Normal operands: 185 (product >= 2, rounded down) to 290, mean 196.4 on operands
+;   within 2^+-24 of 1, 196.8 on uniform random normal operands; +6 or +7 to round
+;   up, +11 when the product is below 2, +5 when ea + eb >= 256, about +60 for the
+;   ~2 % of calls that compute the low part exactly. +-0 operand: 33 (a) or 55 (b).
+;   The 8 MUL AB cost 32; with their operand loads and the additions, 108; the
+;   unpacking, sign and exponent checks 42, rounding and packing 24 to 42, the
+;   call 11. SDCC 4.2's library routine takes 300 on the same operands (and is not
+;   correctly rounded). Code size: 453 bytes.
 ;
 ; REGISTERS IN THE FAST PATH (the product bytes move between registers: see mac)
-;   r0  pointer to b1 / b0 on the stack     r5  result exponent Z = X - 127
+;   r0  pointer to b1 / b0 on the stack     r5  X mod 256 (exponent X - 127 + 1
+;                                               or + 0 is r5 + 130 or r5 + 129)
 ;   r1  b2 with the hidden bit (b2m)        r6  a2 with the hidden bit (a2m)
 ;   r4  a0, r7 a1 (until a sum needs them)  DPL a0, DPH a1 (until the result)
 ;   r2, r3 and the freed registers: the running sums T2..T5 (product bits 23..16,
@@ -102,34 +106,31 @@ ret_zero_c:
 	rrc	a
 	ret
 
+; X < 128, A = X: X <= 125 underflows whatever the mantissas; X = 126, 127
+; may round up to a normal result.
+exp_lo_slow:
+	add	a, #0x82
+	jnc	uflow
+	dec	a			; Z = X - 127 = -1 (X = 126) or 0 (X = 127)
+	clr	psw.1			; F1 = 0: the low boundary
+	sjmp	edge
 ; X = ea + eb >= 256, A = X - 256: the fast path needs X <= 379.
 exp_hi:
 	add	a, #0x84		; C = (X >= 380)
-	jc	exp_hi_slow
-	add	a, #0xfd		; Z = X - 127 in [129, 252]
-	sjmp	exp_ok
-
-; X < 128, A = X + 128: X <= 125 underflows whatever the mantissas; X = 126, 127
-; may round up to a normal result.
-exp_lo_slow:
-	add	a, #2
-	jnc	uflow
-	dec	a			; Z = -1 (X = 126) or 0 (X = 127)
-	clr	psw.1			; F1 = 0: the low boundary
-	sjmp	edge
+	jnc	exp_ok
 ; X >= 380, A = X - 380: X >= 382 overflows; X = 380, 381 may round to a normal.
-exp_hi_slow:
 	add	a, #0xfe
 	jc	oflow
 	dec	a			; Z = 253 or 254
 	setb	psw.1			; F1 = 1: the high boundary
-; Boundary exponent: run the multiply as a subroutine with the neutral Z = 128
-; and a positive sign, then rebuild the exponent from what rounding made of it.
+; Boundary exponent: run the multiply as a subroutine with a neutral exponent
+; (the result's exponent field 128 + k) and a positive sign, then rebuild the
+; exponent from what normalisation and rounding made of it.
 edge:
 	push	acc			; the true Z
 	push	psw			; the true sign (F0) and the boundary (F1)
 	clr	psw.5
-	mov	r5, #128
+	mov	r5, #0xff		; r5 + 129 = 128
 	dec	r0
 	dec	r0			; -> b1, as the prologue leaves it
 	lcall	mac
@@ -187,14 +188,13 @@ ___fsmul:
 	jnc	00001$
 	cpl	psw.5			; F0 = sa ^ sb
 00001$:
-	; X = ea + eb in 9 bits; fast path iff X in [128, 379]
+	; X = ea + eb in 9 bits; fast path iff X in [128, 379]. r5 keeps X mod 256:
+	; the result's exponent X - 127 + (normalisation) is r5 + 129 (+1) mod 256.
 	add	a, r5
-	jc	exp_hi
-	add	a, #0x80		; C = (X >= 128)
-	jnc	exp_lo_slow
-	inc	a			; Z = X - 127 in [1, 128]
-exp_ok:
 	mov	r5, a
+	jc	exp_hi
+	jnb	acc.7, exp_lo_slow	; X < 128
+exp_ok:
 	dec	r0
 	dec	r0			; -> b1
 
@@ -282,10 +282,9 @@ mac:
 	mov	r4, a
 	; product bits 47..16: T5:T4:T3:T2 = r4:r6:r1:r2, A = T5
 
-; Normalised (T5 bit 7 set): mantissa T5:T4:T3, exponent Z + 1, T2 the rounding
+; Normalised (T5 bit 7 set): mantissa T5:T4:T3, exponent X - 126, T2 the rounding
 ; byte. Up iff T2 >= 0x81, unless T2 in [0x7E, 0x81] (then decided exactly).
 	jnb	acc.7, unnorm
-	inc	r5
 	mov	a, r2
 	add	a, #0x82		; C = (T2 >= 0x7E)
 	jnc	n_down
@@ -298,10 +297,12 @@ n_up:					; mantissa + 1: T3 + 1, the carry out of it is rare
 	jz	n_carry
 	mov	dph, r6
 	mov	b, r4
-; Pack: A = sign | exponent >> 1, B bit 7 = exponent bit 0 (over the hidden bit).
-pack:
-	mov	c, psw.5
+; Pack, normalised: exponent E = r5 + 130; A = sign | E >> 1, B bit 7 = E bit 0
+; (over the hidden bit).
+packn:
 	mov	a, r5
+	add	a, #0x82
+	mov	c, psw.5
 	rrc	a
 	mov	b.7, c
 	ret
@@ -309,8 +310,9 @@ n_down:
 	mov	dpl, r1
 	mov	dph, r6
 	mov	b, r4
-	mov	c, psw.5
 	mov	a, r5
+	add	a, #0x82
+	mov	c, psw.5
 	rrc	a
 	mov	b.7, c
 	ret
@@ -319,18 +321,21 @@ n_carry:				; T3 + 1 wrapped: carry into T4 and maybe T5
 	mov	a, r6
 	inc	a
 	mov	dph, a
-	jnz	pack
-	sjmp	carry_m2
-up_dph0:				; DPH = 0 after the increment: wrapped iff DPL = 0
-	mov	a, dpl
-	jnz	pack
-carry_m2:
+	jnz	packn
 	inc	b
 	mov	a, b
-	jnz	pack
-	mov	b, #0x80		; 0xFFFFFF + 1 = 1.0 x 2^(exponent + 1); the fast
-	inc	r5			; path's exponent is at most 253 here
-	sjmp	pack
+	jnz	packn
+	mov	b, #0x80		; 0xFFFFFF + 1 = 1.0 x 2^(E + 1); the fast
+	inc	r5			; path's E is at most 253 here
+	sjmp	packn
+up_dph0:				; DPH = 0 after the increment: wrapped iff DPL = 0
+	mov	a, dpl
+	jnz	packu
+	inc	b
+	mov	a, b
+	jnz	packu
+	mov	b, #0x80		; 0xFFFFFF + 1: the exponent of the normalised case
+	sjmp	packn
 
 ; Ambiguous, normalised: P[23:16] = T2 + (D >> 16); round bit its bit 7, sticky
 ; its bits 6..0 or D's low 16 bits, ties to even on T3 bit 0.
@@ -350,7 +355,7 @@ amb_up_n:
 	ljmp	n_up
 
 ; Not normalised (T5 bit 7 clear, bit 6 set): mantissa (T5:T4:T3:T2) >> 7,
-; exponent Z, round bit T2 bit 6. With A = 2 * (T2 & 0x7F): up iff A >= 0x82,
+; exponent X - 127, round bit T2 bit 6. With A = 2 * (T2 & 0x7F): up iff A >= 0x82,
 ; unless A in [0x7A, 0x81] (then decided exactly).
 unnorm:
 	mov	a, r2
@@ -374,8 +379,11 @@ u_up:
 	inc	dptr
 	mov	a, dph
 	jz	up_dph0
-	mov	c, psw.5
+; Pack, not normalised: E = r5 + 129.
+packu:
 	mov	a, r5
+	add	a, #0x81
+	mov	c, psw.5
 	rrc	a
 	mov	b.7, c
 	ret
@@ -391,8 +399,9 @@ u_down:
 	mov	a, r4
 	rlc	a
 	mov	b, a
-	mov	c, psw.5
 	mov	a, r5
+	add	a, #0x81
+	mov	c, psw.5
 	rrc	a
 	mov	b.7, c
 	ret

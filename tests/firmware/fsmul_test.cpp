@@ -307,18 +307,18 @@ TEST(FsmulTiming, AsmClocksPerPath) {
         const char* path;
         uint32_t a, b, clocks;
     } cases[] = {
-        {"normalised, round down", 0xB915FB04, 0x46662406, 186},
-        {"normalised, round up", 0xB76F326C, 0xC6910FAF, 192},
+        {"normalised, round down", 0xB915FB04, 0x46662406, 185},
+        {"normalised, round up", 0xB76F326C, 0xC6910FAF, 191},
         {"not normalised, round down (1 x 1)", 0x3F800000, 0x3F800000, 196},
         {"not normalised, round up", 0x440EAF66, 0xB8A92A29, 203},
-        {"normalised, rounding bits near half: exact low part", 0xB46A0266, 0xC8126141, 255},
-        {"exact tie, 4097 x 4097 = 2^24 + 2^13 + 1", 0x45800800, 0x45800800, 281},
-        {"exponent sum >= 256", 0x43923456, 0x43345678, 203},
+        {"normalised, rounding bits near half: exact low part", 0xB46A0266, 0xC8126141, 254},
+        {"exact tie, 4097 x 4097 = 2^24 + 2^13 + 1", 0x45800800, 0x45800800, 279},
+        {"exponent sum >= 256", 0x43923456, 0x43345678, 201},
         {"a = -0", 0x80000000, 0x40400000, 33},
         {"b = -0", 0x40400000, 0x80000000, 55},
-        {"overflow: FLT_MAX x 2", 0x7F7FFFFF, 0x40000000, 75},
-        {"boundary exponent sum 381: FLT_MAX x 1", 0x7F7FFFFF, 0x3F800000, 247},
-        {"boundary exponent sum 127, rounds up to FLT_MIN", 0x00FFFFFF, 0x3F000001, 308},
+        {"overflow: FLT_MAX x 2", 0x7F7FFFFF, 0x40000000, 74},
+        {"boundary exponent sum 381: FLT_MAX x 1", 0x7F7FFFFF, 0x3F800000, 248},
+        {"boundary exponent sum 127, rounds up to FLT_MIN", 0x00FFFFFF, 0x3F000001, 309},
     };
     for (const Case& c : cases) {
         const Rig::Call r = rig.call(c.a, c.b);
@@ -350,8 +350,8 @@ TEST(FsmulTiming, AsmAgainstTheSdccLibrary) {
     }
     report(to_string(Impl::Asm), "timing set", as);
     report(to_string(Impl::SdccLibrary), "timing set", ls);
-    EXPECT_LE(as.mean(), 198.5);
-    EXPECT_LE(as.max, 292u);
+    EXPECT_LE(as.mean(), 196.5);
+    EXPECT_LE(as.max, 290u);
     EXPECT_LE(as.mean(), 0.67 * ls.mean());
     EXPECT_GT(lib_inexact, 0u) << "SDCC's routine is expected to round some products differently";
     // The library also returns +0 for -0 x 3 and overflows FLT_MAX x 1.
