@@ -337,6 +337,10 @@ nlohmann::json CommandTable::decode(const Packet& p, bool reply) const {
 
 const CommandTable& provisional_commands() {
     using T = FieldType;
+    // The sensor constants of docs/ICD.md, read (APP_TELEMETRY 3) and written (APP_COMMAND 6).
+    static const std::vector<Field> sensor{{"h", T::F32},     {"rho_x", T::F32},   {"rho_y", T::F32},
+                                           {"psi", T::F32},   {"phi", T::F32},     {"n_glass", T::F32},
+                                           {"pitch", T::F32}, {"d_x", T::F32},     {"d_y", T::F32}};
     static const CommandTable table{
         .commands =
             {
@@ -405,15 +409,7 @@ const CommandTable& provisional_commands() {
                   {"reset_source", T::U16}}},
                 {0x03,
                  "SENSOR",
-                 {{"h", T::F32},
-                  {"rho_x", T::F32},
-                  {"rho_y", T::F32},
-                  {"psi", T::F32},
-                  {"phi", T::F32},
-                  {"n_glass", T::F32},
-                  {"pitch", T::F32},
-                  {"d_x", T::F32},
-                  {"d_y", T::F32}}},
+                 sensor},
             },
         .app_command =
             {
@@ -424,15 +420,7 @@ const CommandTable& provisional_commands() {
                 {0x05, "SOLVER", {{"max_iter", T::U8}, {"tol_px", T::F32}}},
                 {0x06,
                  "SENSOR",
-                 {{"h", T::F32},
-                  {"rho_x", T::F32},
-                  {"rho_y", T::F32},
-                  {"psi", T::F32},
-                  {"phi", T::F32},
-                  {"n_glass", T::F32},
-                  {"pitch", T::F32},
-                  {"d_x", T::F32},
-                  {"d_y", T::F32}}},
+                 sensor},
                 {0x07, "DEFAULTS", {}},
                 {0x08,
                  "EXPOSURE_LIMITS",

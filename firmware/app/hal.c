@@ -85,12 +85,18 @@ static uint16_t convert(uint8_t mux)
     return ((uint16_t)ADC0H << 8) | lo;
 }
 
+/* SI high across the rising edge of clock 1, which samples it (docs/BOARD.md) */
+static void si_pulse(void)
+{
+    P1_0 = 1;
+    CLK_PULSE();
+    P1_0 = 0;
+}
+
 void det_flush(void)
 {
     uint8_t k;
-    P1_0 = 1;
-    CLK_PULSE();            /* clock 1 samples SI */
-    P1_0 = 0;
+    si_pulse();
     for (k = 1; k < 129; k++) CLK_PULSE();
 }
 
@@ -108,9 +114,7 @@ uint16_t det_acquire(uint16_t exposure_us, uint16_t *image)
     TMR0 = (uint16_t)(0 - ticks);
     /* The flush readout resets the integrators; integration starts at its clock 18
        (docs/BOARD.md) and ends at the next SI. */
-    P1_0 = 1;
-    CLK_PULSE();
-    P1_0 = 0;
+    si_pulse();
     for (k = 1; k < 18; k++) CLK_PULSE();
     TR0 = 1;
     for (; k < 129; k++) CLK_PULSE();
@@ -118,9 +122,7 @@ uint16_t det_acquire(uint16_t exposure_us, uint16_t *image)
     }
     TR0 = 0;
     /* SI ends the integration; clock 1 puts pixels 0 and 128 on AO1 and AO2 */
-    P1_0 = 1;
-    CLK_PULSE();
-    P1_0 = 0;
+    si_pulse();
     for (k = 0; k < 128; k++) {
         v = convert(0x0C);   /* AO1 on P1.4: pixel k */
         image[k] = v;

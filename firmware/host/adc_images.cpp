@@ -93,12 +93,4 @@ std::vector<AdcRecord> read_adc_images(const std::string& path) {
     return out;
 }
 
-std::string format_adc_record(const AdcRecord& r) {
-    std::string s = fmt::format("image {} frame={} exposure_us={} t={:.9g}", r.index, r.frame, r.exposure_us, r.t);
-    if (r.sun) s += fmt::format(" sun={:.9g},{:.9g},{:.9g}", r.sun->x, r.sun->y, r.sun->z);
-    s += " :";
-    for (uint16_t c : r.codes) s += fmt::format(" {}", c);
-    return s;
-}
-
 }  // namespace ss411

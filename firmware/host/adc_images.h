@@ -1,5 +1,5 @@
-// ADC image files: the 12-bit images the firmware acquired, as the simulator dumps them
-// (`iss8051 run --dump-images FILE`), one record per acquisition, with the scene truth.
+// ADC image files: the 12-bit images the firmware acquired, as the simulator writes them
+// (`iss8051 run --dump-images FILE`, iss8051/runner.cpp), one record per acquisition, with the scene truth.
 //
 //   # comment
 //   @source firmware.ihx
@@ -35,6 +35,5 @@ struct AdcImageError : std::runtime_error {
 
 // Throws AdcImageError naming the file and line.
 std::vector<AdcRecord> read_adc_images(const std::string& path);
-std::string format_adc_record(const AdcRecord& r);
 
 }  // namespace ss411
