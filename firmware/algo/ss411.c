@@ -230,6 +230,186 @@ uint8_t ss_assign(const SS_XD ss_peaks_t *pk, const SS_XD ss_derived_t *d, real_
     return SS_OK;
 }
 
+#ifndef __SDCC
+/* 1 << k */
+static const uint8_t kPeakBit[8] = {0x01, 0x02, 0x04, 0x08, 0x10, 0x20, 0x40, 0x80};
+/* Stray light (firmware/README.md, "Stray light"). A glint is a dimmer sun-like source:
+ * its own four lines match the mask as well as the sun's, and so do sets mixing a pair of
+ * each. Every x pair and y pair of stored peaks within the spacing tolerance makes a
+ * candidate set (the Table 2 type from the peak the pairs share, if any). A set is kept
+ * when its two pairs are about as bright: each pair's dimmer line (a stray line on top
+ * brightens a line, never dims it; a shared peak is left out), the brighter pair at most
+ * SS_CONSISTENT (types 1-4: SS_CONSISTENT_SHARED) times the dimmer, and when it points
+ * inside the field (at most 75 deg off axis). Its brightness is its dimmer pair's line
+ * over the cosine of its direction (squared, no square root: lo^2 / cos^2): the sun,
+ * whatever its angle, is the brightest source in the field. The brightest set of four
+ * distinct peaks is chosen (types 1-4 only when there is none, as the paper considers
+ * them only for three peaks). No fix (SS_FAULT_AMBIGUOUS) when
+ *  - another set, on a peak the chosen one leaves out (not one of its own types 1-4
+ *    readings), pointing elsewhere (a mean position 1 px or more away), fitting the
+ *    spacings nearly as well (Phi within SS_RIVAL_PHI), is within a factor
+ *    sqrt(SS_RIVAL2) of its brightness or brighter;
+ *  - a peak it leaves out is more than SS_UNEXPLAINED times its dimmer pair's line (the
+ *    sun's lines made no set: what was chosen is stray light);
+ *  - it is of types 1-4 with Phi above SS_STRAY_SHARED_PHI while peaks are left out. */
+#define SS_FIELD_COS2 R(0.0669873)  /* cos^2(75 deg) */
+#define SS_RIVAL_PHI 3072u          /* 12 px^2 in 1/256 px^2 */
+#define SS_STRAY_SHARED_PHI 1024u   /* 4 px^2 */
+/* SS_CONSISTENT 1.5 (shared: 2), SS_RIVAL2 2.25 and SS_UNEXPLAINED 2 are integer ratios below */
+
+/* The candidate set's result (ss_candidate), in integers (the same on the target and the
+ * host but for the rounding of the field factor): spacings in 1/16 px, Phi in 1/256
+ * px^2, brightness (lo / 8)^2 x 256 (1 + q) / cos^2 (below 2^30). */
+static SS_XDATA uint32_t cand_score;
+static SS_XDATA uint16_t cand_phi, cand_lo;
+static SS_XDATA uint8_t cand_type;
+static SS_XDATA uint16_t cand_mx2, cand_my2;  /* sums of the pairs' pixels: 2 m */
+static int16_t sx_q4, sy_q4;                 /* the spacings in 1/16 px, rounded */
+
+/* 256 (1 + q) / cos^2 of the outside direction at mean positions m_x = mx2 / 2,
+ * m_y = my2 / 2 (eqs. 15-16 with (u, w) = (X, Y) / h, q = u^2 + w^2: cos^2 = (1 - (n^2
+ * - 1) q) / (1 + q)), at most 3822; 0 beyond 75 deg. */
+static uint16_t ss_field(const ss_params_t *p, const ss_derived_t *d, uint16_t mx2, uint16_t my2)
+{
+    real_t u, w;
+    u = (R(0.5) * d->kx * (real_t)mx2 + p->rho_x) / p->h;
+    w = (R(0.5) * d->ky * (real_t)my2 + p->rho_y) / p->h;
+    u = u * u + w * w;
+    w = R(1) - (p->n_glass * p->n_glass - R(1)) * u;
+    u = R(1) + u;
+    if (w < SS_FIELD_COS2 * u) return 0;
+    return (uint16_t)(R(256) * u / w);
+}
+
+static uint8_t ss_absdiff8(int16_t x) { return (uint8_t)(x < 0 ? -x : x); }
+
+/* Scores the set A = a, B = b (an x pair), C = c, D = e (a y pair), pairs already within
+ * the tolerance: cand_score = 0 when it is rejected, else its brightness; cand_phi =
+ * eq. 5, cand_type its Table 2 type. */
+static void ss_candidate(const ss_peaks_t *pk, const ss_params_t *p, const ss_derived_t *d, uint16_t tol2, uint8_t a,
+                         uint8_t b, uint8_t c, uint8_t e)
+{
+    uint16_t lo, hi, v;
+    uint8_t ax, ay;
+    cand_score = 0;
+    cand_type = 0;
+    if (c == a) cand_type = 1;
+    else if (c == b) cand_type = 2;
+    else if (e == a) cand_type = 3;
+    else if (e == b) cand_type = 4;
+    if (cand_type == 1 && e == b) return;  /* both pairs on the same two peaks */
+    ax = ss_absdiff8(sx_q4 - (int16_t)((uint16_t)(uint8_t)(pk->index[b] - pk->index[a]) << 4));
+    ay = ss_absdiff8(sy_q4 - (int16_t)((uint16_t)(uint8_t)(pk->index[e] - pk->index[c]) << 4));
+    cand_phi = MUL8(ax, ax) + MUL8(ay, ay);
+    if (cand_phi > tol2) return;
+    /* each pair's dimmer line; a shared peak (types 1-4) is left out: its pair's other */
+    lo = cand_type == 1 || cand_type == 3 ? pk->value[b] : cand_type == 2 || cand_type == 4 ? pk->value[a]
+         : (pk->value[a] < pk->value[b] ? pk->value[a] : pk->value[b]);
+    hi = cand_type == 1 || cand_type == 2 ? pk->value[e] : cand_type ? pk->value[c]
+         : (pk->value[c] < pk->value[e] ? pk->value[c] : pk->value[e]);
+    if (lo > hi) {
+        v = lo;
+        lo = hi;
+        hi = v;
+    }
+    /* hi <= 1.5 lo (types 1-4: 2 lo); values are 12-bit: no overflow */
+    if (cand_type ? hi > 2 * lo : 2 * hi > 3 * lo) return;
+    cand_lo = lo;
+    cand_mx2 = (uint16_t)pk->index[a] + pk->index[b];
+    cand_my2 = (uint16_t)pk->index[c] + pk->index[e];
+    v = lo >> 3;
+    cand_score = (uint32_t)(v * v) * ss_field(p, d, cand_mx2, cand_my2);
+}
+
+uint8_t ss_assign_stray(const ss_peaks_t *pk, const ss_params_t *p, const ss_derived_t *d, ss_assign_t *out)
+{
+    uint8_t xm[SS_MAX_PEAKS], ym[SS_MAX_PEAKS];  /* bit j of xm[i]: (i, j) an x pair */
+    uint8_t n, i, j, a, b, c, e, pass, best_set, any0, tol;
+    uint16_t best_mx2, best_my2, best_phi, tol2, pick_lo;
+    int16_t t;
+    uint32_t pick;
+
+    sx_q4 = (int16_t)(d->sx_px * R(16) + R(0.5));
+    sy_q4 = (int16_t)(d->sy_px * R(16) + R(0.5));
+    n = pk->count < SS_MAX_PEAKS ? pk->count : SS_MAX_PEAKS;
+    out->type = 255;
+    out->phi = 0;
+    if (n < 3) return SS_FAULT_FEW_PEAKS;
+    /* the tolerance in 1/16 px, at most 11 px (Phi stays within 16 bits) */
+    tol = p->spacing_tol_px >= R(11) ? 176 : (uint8_t)(p->spacing_tol_px * R(16));
+    tol2 = MUL8(tol, tol);
+    /* the pairs whose spacing alone is within the tolerance */
+    for (i = 0; i < n; i++) {
+        xm[i] = ym[i] = 0;
+        for (j = i + 1; j < n; j++) {
+            t = (int16_t)((uint16_t)(uint8_t)(pk->index[j] - pk->index[i]) << 4);
+            if (t - sx_q4 <= tol && sx_q4 - t <= tol) xm[i] |= kPeakBit[j];
+            if (t - sy_q4 <= tol && sy_q4 - t <= tol) ym[i] |= kPeakBit[j];
+        }
+    }
+    /* pass 0: is there a set of four distinct peaks (type 0)? The paper considers the
+       types 1-4 only when there are three peaks: with one, the types 1-4 readings are
+       not candidates. pass 1: the brightest candidate (ties: the smaller Phi, eq. 5).
+       pass 2: the rivals (above) */
+    any0 = 0;
+    pick = 0;
+    pick_lo = 0;
+    best_phi = 0xFFFF;
+    best_mx2 = best_my2 = 0;
+    best_set = 0;
+    for (pass = 0; pass < 3; pass++) {
+        for (a = 0; a < n; a++) {
+            for (b = a + 1; b < n; b++) {
+                if (!(xm[a] & kPeakBit[b])) continue;
+                for (c = 0; c < n; c++) {
+                    for (e = c + 1; e < n; e++) {
+                        if (!(ym[c] & kPeakBit[e])) continue;
+                        ss_candidate(pk, p, d, tol2, a, b, c, e);
+                        if (!cand_score) continue;
+                        if (pass == 0) {
+                            if (!cand_type) any0 = 1;
+                        } else if (pass == 1) {
+                            if ((!cand_type || !any0) && (cand_score > pick || (cand_score == pick && cand_phi < best_phi))) {
+                                pick = cand_score;
+                                pick_lo = cand_lo;
+                                best_phi = cand_phi;
+                                best_mx2 = cand_mx2;
+                                best_my2 = cand_my2;
+                                out->phys[0] = a;
+                                out->phys[1] = b;
+                                out->phys[2] = c;
+                                out->phys[3] = e;
+                                out->type = cand_type;
+                            }
+                        } else if (2 * cand_score + (cand_score >> 2) >= pick && ((kPeakBit[a] | kPeakBit[b] | kPeakBit[c] | kPeakBit[e]) & ~best_set) &&
+                                   cand_phi <= best_phi + SS_RIVAL_PHI &&
+                                   (cand_mx2 > best_mx2 + 1 || best_mx2 > cand_mx2 + 1 || cand_my2 > best_my2 + 1 ||
+                                    best_my2 > cand_my2 + 1)) {
+                            out->type = 255;
+                            return SS_FAULT_AMBIGUOUS;
+                        }
+                    }
+                }
+            }
+        }
+        if (pass == 1) {
+            if (!pick) return SS_FAULT_SPACING;
+            best_set = kPeakBit[out->phys[0]] | kPeakBit[out->phys[1]] | kPeakBit[out->phys[2]] | kPeakBit[out->phys[3]];
+        }
+    }
+    out->phi = (real_t)best_phi * R(1.0 / 256);
+    /* a peak the chosen set leaves out, more than twice its dimmer pair's line (the
+       sun's lines made no set), or a types 1-4 reading that fits poorly beside stray peaks */
+    for (i = 0; i < n; i++)
+        if (!(best_set & kPeakBit[i]) && (pk->value[i] > 2 * pick_lo || (out->type && best_phi > SS_STRAY_SHARED_PHI))) {
+            out->type = 255;
+            return SS_FAULT_AMBIGUOUS;
+        }
+    return SS_OK;
+}
+
+#endif
+
 /* Parameter index of each line's amplitude, per image type (Table 2): overlapping
  * lines share one amplitude. Positions follow the amplitudes. */
 static const SS_CODE uint8_t kAmpIndex[5][4] = {
@@ -590,7 +770,7 @@ void ss_process(const SS_XD uint16_t *image, const SS_XD ss_params_t *p, const S
     ss_segment(image, r->bg, top, p->peak_pct, p->dip_pct, &pk);
     r->peaks = pk.count;
     r->peak = pk.peak;
-    e = ss_assign(&pk, d, p->spacing_tol_px, &as);
+    e = p->reserved & SS_OPT_STRAY ? ss_assign_stray(&pk, p, d, &as) : ss_assign(&pk, d, p->spacing_tol_px, &as);
     if (e != SS_OK) {
         r->fault = e;
         return;

@@ -42,7 +42,8 @@ enum ss_fault {
     SS_FAULT_SPACING = 5,       /* no assignment matches the slit spacings (eq. 5) */
     SS_FAULT_SINGULAR = 6,      /* the NLSQ normal equations are singular */
     SS_FAULT_DIVERGED = 7,      /* the fit left the array or an amplitude went negative */
-    SS_FAULT_FIELD = 8          /* the positions have no outside direction (eq. 16) */
+    SS_FAULT_FIELD = 8,         /* the positions have no outside direction (eq. 16) */
+    SS_FAULT_AMBIGUOUS = 9      /* ss_assign_stray: no set of peaks is clearly the sun's */
 };
 
 /* The configuration the algorithms read (a subset of the firmware's flash config). */
@@ -50,7 +51,7 @@ typedef struct {
     uint8_t peak_pct;      /* segmentation threshold, % of the image peak (25) */
     uint8_t dip_pct;       /* dip that separates peaks, % drop from the peak (33) */
     uint8_t max_iter;      /* NLSQ iteration cap (10) */
-    uint8_t reserved;
+    uint8_t reserved;      /* host only: SS_OPT_STRAY selects ss_assign_stray in ss_process */
     real_t tol_px;         /* NLSQ exit when both position updates are below this (pixels) */
     real_t spacing_tol_px; /* eq. 5: largest accepted sqrt(Phi), pixels */
     /* Sensor constants (Table 4): m, rad, m, m, -, m */
@@ -128,6 +129,13 @@ typedef struct {
     real_t s0[3];
 } ss_result_t;
 #ifndef __SDCC
+/* The stray-light assignment (firmware/README.md, "Stray light"; host only: on SDCC it
+ * does not fit the flash budget yet). With more than four physical peaks (a glint,
+ * albedo) it picks the set whose pair spacings match the mask (eq. 5) and whose
+ * brightness, the fall-off of its direction taken out, marks it as the sun's, rejects
+ * the rest, and gives SS_FAULT_AMBIGUOUS when another set could be the sun's. */
+#define SS_OPT_STRAY 0x01
+uint8_t ss_assign_stray(const ss_peaks_t *pk, const ss_params_t *p, const ss_derived_t *d, ss_assign_t *out);
 void ss_process(const SS_XD uint16_t *image, const SS_XD ss_params_t *p, const SS_XD ss_derived_t *d, SS_XD ss_result_t *r);
 #endif
 

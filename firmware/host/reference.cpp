@@ -23,7 +23,7 @@ void fill(P& q, const Params& p) {
     q.peak_pct = static_cast<uint8_t>(p.peak_pct);
     q.dip_pct = static_cast<uint8_t>(p.dip_pct);
     q.max_iter = static_cast<uint8_t>(p.max_iter);
-    q.reserved = 0;
+    q.reserved = p.stray_light ? 1 : 0;  // SS_OPT_STRAY
     q.tol_px = static_cast<T>(p.tol_px);
     q.spacing_tol_px = static_cast<T>(p.spacing_tol_px);
     q.h = static_cast<T>(p.sensor.h);
@@ -85,6 +85,7 @@ const char* fault_name(unsigned fault) {
     case 6: return "singular";
     case 7: return "diverged";
     case 8: return "field";
+    case 9: return "ambiguous";
     default: return "unknown";
     }
 }

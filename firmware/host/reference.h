@@ -18,6 +18,7 @@ enum class Precision { Double, Float };
 struct Params {
     unsigned peak_pct = 25, dip_pct = 33, max_iter = 10;
     double tol_px = 1e-4, spacing_tol_px = 5.0;
+    bool stray_light = false;  // ss_assign_stray instead of the firmware's ss_assign (host only)
     iss::optics::SensorParams sensor;  // h, rho, psi, phi, n, pitch, D_x, D_y
 };
 

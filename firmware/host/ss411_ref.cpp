@@ -48,6 +48,8 @@ int main(int argc, char** argv) {
     app.add_option("--peak-pct", params.peak_pct, "segmentation threshold, % of the image peak")
         ->check(CLI::Range(1, 99));
     app.add_option("--dip-pct", params.dip_pct, "segmentation dip, % below the peak")->check(CLI::Range(1, 99));
+    app.add_flag("--stray-light", params.stray_light,
+                 "the stray-light assignment (ss_assign_stray, host only) instead of the firmware's");
     app.add_flag("--ideal-detector", ideal, "--frames: a perfect detector (no noise, no fixed pattern)");
     app.add_option("--detector-seed", seed, "--frames: detector noise seed");
     app.add_option("--peak-volts", target_v, "--frames: exposure that puts the brightest pixel this far above dark");
