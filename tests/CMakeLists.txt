@@ -21,7 +21,8 @@ set(UNIT_TESTS
   parts/eeprom25_test.cpp
   ss411/detector_test.cpp ss411/frames_test.cpp ss411/nsp_host_test.cpp ss411/nsp_test.cpp
   ss411/optics_test.cpp ss411/rig_test.cpp ss411/sensor_board_test.cpp
-  app/inject_test.cpp app/junit_test.cpp app/runner_test.cpp app/s51_test.cpp)
+  app/inject_test.cpp app/junit_test.cpp app/runner_test.cpp app/s51_test.cpp
+  firmware/ss411_assign_test.cpp)
 if(ISS8051_BUILD_FIRMWARE)
   list(APPEND UNIT_TESTS firmware/fsmul_test.cpp firmware/ss411_firmware_test.cpp)
 endif()
@@ -78,6 +79,16 @@ if(ISS8051_BUILD_FIRMWARE)
                    --iss $<TARGET_FILE:iss8051> --ref $<TARGET_FILE:ss411_ref>
                    --image ${SS411_ASM_IHX} --frames ${PROJECT_SOURCE_DIR}/traces/regression_800.frames)
   set_tests_properties(ss411_regression PROPERTIES TIMEOUT 900)
+  # Stray light (issue 12 item 6), short sets generated at test time from fixed seeds:
+  # 24 glint frames (firmware and host reference agree; the host's stray-light assignment
+  # fixes at least half with no wrong fix) and 24 albedo frames (every chain fixes all
+  # within 1 deg). The 240-frame sets: scripts/stray_light.sh.
+  set(_stray ${CMAKE_CURRENT_SOURCE_DIR}/firmware/stray_light.py --iss $<TARGET_FILE:iss8051>
+             --ref $<TARGET_FILE:ss411_ref> --image ${SS411_ASM_IHX} --frames 24 --agreement-deg 0.001)
+  add_test(NAME ss411_stray_glint
+           COMMAND ${Python3_EXECUTABLE} ${_stray} --glint 0.5 --seed 1 --min-valid-stray 0.5 --max-wrong-stray 0)
+  add_test(NAME ss411_stray_albedo
+           COMMAND ${Python3_EXECUTABLE} ${_stray} --albedo 0.3 --seed 1 --min-valid-all 1.0 --max-error-all 1.0)
 
   # CI outputs on the firmware: JUnit (valid XML, one case per limit and sun vector),
   # coverage of every source; campaigns: batch --jobs 2 and 3 shards merge identically.

@@ -314,6 +314,8 @@ static void ss_candidate(const ss_peaks_t *pk, const ss_params_t *p, const ss_de
     }
     /* hi <= 1.5 lo (types 1-4: 2 lo); values are 12-bit: no overflow */
     if (cand_type ? hi > 2 * lo : 2 * hi > 3 * lo) return;
+    /* a peak that carries two lines is at least 3/4 as bright as one of them */
+    if (cand_type && 4 * pk->value[cand_type == 1 || cand_type == 3 ? a : b] < 3 * lo) return;
     cand_lo = lo;
     cand_mx2 = (uint16_t)pk->index[a] + pk->index[b];
     cand_my2 = (uint16_t)pk->index[c] + pk->index[e];
@@ -331,10 +333,11 @@ uint8_t ss_assign_stray(const ss_peaks_t *pk, const ss_params_t *p, const ss_der
 
     sx_q4 = (int16_t)(d->sx_px * R(16) + R(0.5));
     sy_q4 = (int16_t)(d->sy_px * R(16) + R(0.5));
+    /* up to four peaks: the paper's cases (ss_assign) */
+    if (pk->count <= 4) return ss_assign(pk, d, p->spacing_tol_px, out);
     n = pk->count < SS_MAX_PEAKS ? pk->count : SS_MAX_PEAKS;
     out->type = 255;
     out->phi = 0;
-    if (n < 3) return SS_FAULT_FEW_PEAKS;
     /* the tolerance in 1/16 px, at most 11 px (Phi stays within 16 bits) */
     tol = p->spacing_tol_px >= R(11) ? 176 : (uint8_t)(p->spacing_tol_px * R(16));
     tol2 = MUL8(tol, tol);

@@ -1,0 +1,168 @@
+#!/usr/bin/env python3
+"""Stray light on the SS-411 chain: the firmware on the simulator and the host reference.
+
+Generates a frame set with a glint and/or Earth albedo (`iss8051 frames generate
+--random N --glint G --albedo A --seed S`), runs the firmware image over it (one SYNC per
+frame, the sun vector requested at the end of each frame, every ADC image dumped), and
+processes the image each reported measurement used with the host reference (ss411_ref,
+double) twice: with the firmware's assignment and with the stray-light assignment
+(--stray-light, ss_assign_stray). Prints one row per chain: frames, valid fixes, valid %,
+max error against the truth over the valid fixes, and wrong fixes (valid status, more
+than --wrong-deg from the truth), plus the faults. Checks (each optional): the firmware
+and the host reference with its assignment agree within --agreement-deg on every common
+fix and on validity; the stray-light chain has at least --min-valid-stray of the frames
+valid and at most --max-wrong-stray wrong fixes; --max-error-all bounds every chain's
+error. Exit 0 on success, 1 on a failed check, 2 on bad usage or a tool failure."""
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+
+
+def angle_deg(a, b):
+    na = math.sqrt(sum(x * x for x in a))
+    nb = math.sqrt(sum(x * x for x in b))
+    if na == 0 or nb == 0:
+        return float("nan")
+    c = sum(x * y for x, y in zip(a, b)) / (na * nb)
+    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+
+
+def run(cmd):
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    return p
+
+
+def summarize(name, rows, wrong_deg):
+    """rows: list of (valid, error_deg or None, fault name)."""
+    n = len(rows)
+    valid = [r for r in rows if r[0]]
+    errs = [r[1] for r in valid if r[1] is not None]
+    wrong = sum(1 for e in errs if e > wrong_deg)
+    faults = {}
+    for r in rows:
+        if not r[0]:
+            faults[r[2]] = faults.get(r[2], 0) + 1
+    return {"chain": name, "frames": n, "valid": len(valid), "valid_pct": 100.0 * len(valid) / n if n else 0.0,
+            "max_error_deg": max(errs) if errs else float("nan"), "wrong": wrong, "faults": faults}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--iss", required=True)
+    ap.add_argument("--ref", required=True)
+    ap.add_argument("--image", required=True)
+    ap.add_argument("--frames", type=int, default=240)
+    ap.add_argument("--seed", type=int, default=2026)
+    ap.add_argument("--glint", type=float, default=0.0)
+    ap.add_argument("--albedo", type=float, default=0.0)
+    ap.add_argument("--period", type=float, default=0.15)
+    ap.add_argument("--wrong-deg", type=float, default=1.0)
+    ap.add_argument("--agreement-deg", type=float, help="firmware vs host reference (its assignment)")
+    ap.add_argument("--min-valid-stray", type=float, help="fraction of frames the stray-light chain must fix")
+    ap.add_argument("--max-wrong-stray", type=int, help="wrong fixes allowed in the stray-light chain")
+    ap.add_argument("--max-error-all", type=float, help="largest error of a valid fix in any chain, deg")
+    ap.add_argument("--min-valid-all", type=float, help="fraction of frames every chain must fix")
+    ap.add_argument("--json", help="write the table here")
+    a = ap.parse_args()
+    if a.frames < 1 or (a.glint <= 0 and a.albedo <= 0):
+        print("stray_light: give --frames >= 1 and --glint and/or --albedo", file=sys.stderr)
+        return 2
+
+    with tempfile.TemporaryDirectory() as tmp:
+        frames = os.path.join(tmp, "stray.frames")
+        gen = [a.iss, "frames", "generate", "--random", str(a.frames), "--seed", str(a.seed), "--out", frames]
+        if a.glint > 0:
+            gen += ["--glint", str(a.glint)]
+        if a.albedo > 0:
+            gen += ["--albedo", str(a.albedo)]
+        p = run(gen)
+        if p.returncode != 0:
+            print(p.stdout, p.stderr, sep="\n")
+            return 2
+        images = os.path.join(tmp, "images.txt")
+        report = os.path.join(tmp, "report.json")
+        cycles = int(49e6 * a.period * (a.frames + 0.05))
+        p = run([a.iss, "run", a.image, "--frames", frames, "--frame-period", str(a.period), "--max-cycles", str(cycles),
+                 "--dump-images", images, "--report", report, "--packet-rows", "0"])
+        if p.returncode not in (0, 3):
+            print(p.stdout, p.stderr, sep="\n")
+            print(f"stray_light: the simulator exited with {p.returncode}")
+            return 2
+        refs = {}
+        for name, extra in (("host", []), ("stray", ["--stray-light"])):
+            out = os.path.join(tmp, f"{name}.json")
+            p = run([a.ref, "--images", images, "--json", out] + extra)
+            if p.returncode != 0:
+                print(p.stdout, p.stderr, sep="\n")
+                return 2
+            with open(out) as f:
+                refs[name] = {r["index"]: r for r in json.load(f)["images"]}
+        with open(report) as f:
+            rep = json.load(f)
+
+    replies = [pk for pk in rep["packets"]
+               if pk.get("command") == "SUN_VECTOR" and pk.get("dir") == "from_chip" and pk.get("fields")]
+    failures = []
+    if len(replies) != a.frames:
+        failures.append(f"{len(replies)} sun-vector replies for {a.frames} frames")
+    fw_rows, host_rows, stray_rows = [], [], []
+    worst_agree = 0.0
+    for pk in replies:
+        fl = pk["fields"]
+        fw_valid = bool(fl["status"] & 1)
+        fw_rows.append((fw_valid, pk.get("error_deg"), f"fault {fl['fault']}"))
+        for name, rows in (("host", host_rows), ("stray", stray_rows)):
+            h = refs[name].get(fl["frame"])
+            if h is None:
+                failures.append(f"acquisition {fl['frame']}: no image in the dump")
+                rows.append((False, None, "missing"))
+                continue
+            rows.append((h["fault"] == "ok", h.get("error_deg"), h["fault"]))
+        h = refs["host"].get(fl["frame"])
+        if a.agreement_deg is not None and h is not None:
+            if fw_valid != (h["fault"] == "ok"):
+                failures.append(f"acquisition {fl['frame']}: firmware valid={fw_valid}, host reference {h['fault']}")
+            elif fw_valid:
+                d = angle_deg([fl["x"], fl["y"], fl["z"]], h["s0"])
+                worst_agree = max(worst_agree, d)
+                if d > a.agreement_deg:
+                    failures.append(f"acquisition {fl['frame']}: firmware and host reference differ by {d:.6f} deg")
+
+    table = [summarize("firmware (simulator)", fw_rows, a.wrong_deg),
+             summarize("host reference, firmware's assignment", host_rows, a.wrong_deg),
+             summarize("host reference, stray-light assignment", stray_rows, a.wrong_deg)]
+    what = " ".join(x for x in (f"glint {a.glint}" if a.glint > 0 else "", f"albedo {a.albedo}" if a.albedo > 0 else "") if x)
+    print(f"stray_light: {a.frames} frames, {what}, seed {a.seed} (wrong: valid and more than {a.wrong_deg} deg off)")
+    print(f"  {'chain':40} {'frames':>6} {'valid':>6} {'valid %':>8} {'max err deg':>12} {'wrong':>6}  faults")
+    for t in table:
+        faults = ", ".join(f"{k} {v}" for k, v in sorted(t["faults"].items())) or "-"
+        print(f"  {t['chain']:40} {t['frames']:6} {t['valid']:6} {t['valid_pct']:8.1f} {t['max_error_deg']:12.4f} "
+              f"{t['wrong']:6}  {faults}")
+    if a.agreement_deg is not None:
+        print(f"  firmware vs host reference: max {worst_agree:.6f} deg over common fixes (tolerance {a.agreement_deg})")
+
+    stray = table[2]
+    if a.min_valid_stray is not None and stray["valid"] < a.min_valid_stray * stray["frames"]:
+        failures.append(f"stray-light chain: {stray['valid']} of {stray['frames']} valid, "
+                        f"below {a.min_valid_stray:.0%}")
+    if a.max_wrong_stray is not None and stray["wrong"] > a.max_wrong_stray:
+        failures.append(f"stray-light chain: {stray['wrong']} wrong fixes (at most {a.max_wrong_stray})")
+    for t in table:
+        if a.max_error_all is not None and t["valid"] and t["max_error_deg"] > a.max_error_all:
+            failures.append(f"{t['chain']}: max error {t['max_error_deg']:.4f} deg above {a.max_error_all}")
+        if a.min_valid_all is not None and t["valid"] < a.min_valid_all * t["frames"]:
+            failures.append(f"{t['chain']}: {t['valid']} of {t['frames']} valid, below {a.min_valid_all:.0%}")
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump({"table": table, "max_firmware_host_deg": worst_agree, "failures": failures}, f, indent=1)
+    for m in failures[:20]:
+        print("  FAIL " + m)
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
