@@ -233,40 +233,39 @@ uint8_t ss_assign(const SS_XD ss_peaks_t *pk, const SS_XD ss_derived_t *d, real_
 #ifndef __SDCC
 /* 1 << k */
 static const uint8_t kPeakBit[8] = {0x01, 0x02, 0x04, 0x08, 0x10, 0x20, 0x40, 0x80};
-/* Stray light (firmware/README.md, "Stray light"). A glint is a dimmer sun-like source:
- * its own four lines match the mask as well as the sun's, and so do sets mixing a pair of
- * each. Every x pair and y pair of stored peaks within the spacing tolerance makes a
- * candidate set (the Table 2 type from the peak the pairs share, if any). A set is kept
- * when its two pairs are about as bright: each pair's dimmer line (a stray line on top
- * brightens a line, never dims it; a shared peak is left out), the brighter pair at most
- * SS_CONSISTENT (types 1-4: SS_CONSISTENT_SHARED) times the dimmer, and when it points
- * inside the field (at most 75 deg off axis). Its brightness is its dimmer pair's line
- * over the cosine of its direction (squared, no square root: lo^2 / cos^2): the sun,
- * whatever its angle, is the brightest source in the field. The brightest set of four
- * distinct peaks is chosen (types 1-4 only when there is none, as the paper considers
- * them only for three peaks). No fix (SS_FAULT_AMBIGUOUS) when
- *  - another set, on a peak the chosen one leaves out (not one of its own types 1-4
- *    readings), pointing elsewhere (a mean position 1 px or more away), fitting the
- *    spacings nearly as well (Phi within SS_RIVAL_PHI), is within a factor
- *    sqrt(SS_RIVAL2) of its brightness or brighter;
- *  - a peak it leaves out is more than SS_UNEXPLAINED times its dimmer pair's line (the
- *    sun's lines made no set: what was chosen is stray light);
- *  - it is of types 1-4 with Phi above SS_STRAY_SHARED_PHI while peaks are left out. */
+/* Stray light (firmware/README.md, "Stray light"; host only). A glint is a dimmer
+ * sun-like source: its own four lines match the mask as well as the sun's, and so do
+ * sets mixing a pair of each. Up to four peaks: the paper's cases (ss_assign), whose
+ * choice must pass the brightness test below. More: every x pair and y pair of stored
+ * peaks within the spacing tolerance makes a candidate set (the Table 2 type from the
+ * peak the pairs share, if any). A set is kept when its two pairs are about as bright:
+ * each pair's dimmer line (a stray line on top brightens a line, never dims it; a shared
+ * peak is left out, and must be at least 3/4 of that), the brighter pair at most 1.5
+ * (types 1-4: 2) times the dimmer, and when it points inside the field (at most 75 deg
+ * off axis). Its brightness is its dimmer pair's line over the cosine of its direction
+ * (squared, no square root: lo^2 / cos^2): the sun, whatever its angle, is the
+ * brightest source in the field. The brightest set of four distinct peaks is chosen
+ * (types 1-4 only when there is none, as the paper considers them only for three
+ * peaks). No fix (SS_FAULT_AMBIGUOUS) when
+ *  - another set on a peak the chosen one leaves out (not one of its own types 1-4
+ *    readings), pointing elsewhere (a mean position 1 px or more away), is within a
+ *    factor 1.5 of its brightness, or brighter;
+ *  - a peak it leaves out is more than twice its dimmer pair's line (the sun's lines
+ *    made no set: what was chosen is stray light);
+ *  - its Phi is above SS_STRAY_PHI (a poor fit among stray peaks). */
 #define SS_FIELD_COS2 R(0.0669873)  /* cos^2(75 deg) */
-#define SS_RIVAL_PHI 3072u          /* 12 px^2 in 1/256 px^2 */
-#define SS_STRAY_SHARED_PHI 1024u   /* 4 px^2 */
-/* SS_CONSISTENT 1.5 (shared: 2), SS_RIVAL2 2.25 and SS_UNEXPLAINED 2 are integer ratios below */
+#define SS_STRAY_PHI 1024u          /* 4 px^2 in 1/256 px^2 */
 
 /* The candidate set's result (ss_candidate), in integers (the same on the target and the
  * host but for the rounding of the field factor): spacings in 1/16 px, Phi in 1/256
- * px^2, brightness (lo / 8)^2 x 256 (1 + q) / cos^2 (below 2^30). */
+ * px^2, brightness (lo / 8)^2 x 256 / cos^2 (below 2^30). */
 static SS_XDATA uint32_t cand_score;
 static SS_XDATA uint16_t cand_phi, cand_lo;
 static SS_XDATA uint8_t cand_type;
 static SS_XDATA uint16_t cand_mx2, cand_my2;  /* sums of the pairs' pixels: 2 m */
 static int16_t sx_q4, sy_q4;                 /* the spacings in 1/16 px, rounded */
 
-/* 256 (1 + q) / cos^2 of the outside direction at mean positions m_x = mx2 / 2,
+/* 256 / cos^2 = 256 (1 + q) / (1 - (n^2 - 1) q) of the outside direction at mean positions m_x = mx2 / 2,
  * m_y = my2 / 2 (eqs. 15-16 with (u, w) = (X, Y) / h, q = u^2 + w^2: cos^2 = (1 - (n^2
  * - 1) q) / (1 + q)), at most 3822; 0 beyond 75 deg. */
 static uint16_t ss_field(const ss_params_t *p, const ss_derived_t *d, uint16_t mx2, uint16_t my2)
@@ -334,7 +333,17 @@ uint8_t ss_assign_stray(const ss_peaks_t *pk, const ss_params_t *p, const ss_der
     sx_q4 = (int16_t)(d->sx_px * R(16) + R(0.5));
     sy_q4 = (int16_t)(d->sy_px * R(16) + R(0.5));
     /* up to four peaks: the paper's cases (ss_assign) */
-    if (pk->count <= 4) return ss_assign(pk, d, p->spacing_tol_px, out);
+    if (pk->count <= 4) {
+        if (ss_assign(pk, d, p->spacing_tol_px, out) != SS_OK) return ss_assign(pk, d, p->spacing_tol_px, out);
+        /* ... whose choice must pass the brightness test of a candidate (a glint line
+           taken for a sun line: a pair far dimmer than the other) */
+        sx_q4 = (int16_t)(d->sx_px * R(16) + R(0.5));
+        sy_q4 = (int16_t)(d->sy_px * R(16) + R(0.5));
+        ss_candidate(pk, p, d, 0xFFFF, out->phys[0], out->phys[1], out->phys[2], out->phys[3]);
+        if (cand_score) return SS_OK;
+        out->type = 255;
+        return SS_FAULT_AMBIGUOUS;
+    }
     n = pk->count < SS_MAX_PEAKS ? pk->count : SS_MAX_PEAKS;
     out->type = 255;
     out->phi = 0;
@@ -353,7 +362,7 @@ uint8_t ss_assign_stray(const ss_peaks_t *pk, const ss_params_t *p, const ss_der
     /* pass 0: is there a set of four distinct peaks (type 0)? The paper considers the
        types 1-4 only when there are three peaks: with one, the types 1-4 readings are
        not candidates. pass 1: the brightest candidate (ties: the smaller Phi, eq. 5).
-       pass 2: the rivals (above) */
+       pass 2: the rivals (above; 2.25 = 1.5^2 on the squared brightness) */
     any0 = 0;
     pick = 0;
     pick_lo = 0;
@@ -385,7 +394,6 @@ uint8_t ss_assign_stray(const ss_peaks_t *pk, const ss_params_t *p, const ss_der
                                 out->type = cand_type;
                             }
                         } else if (2 * cand_score + (cand_score >> 2) >= pick && ((kPeakBit[a] | kPeakBit[b] | kPeakBit[c] | kPeakBit[e]) & ~best_set) &&
-                                   cand_phi <= best_phi + SS_RIVAL_PHI &&
                                    (cand_mx2 > best_mx2 + 1 || best_mx2 > cand_mx2 + 1 || cand_my2 > best_my2 + 1 ||
                                     best_my2 > cand_my2 + 1)) {
                             out->type = 255;
@@ -402,9 +410,9 @@ uint8_t ss_assign_stray(const ss_peaks_t *pk, const ss_params_t *p, const ss_der
     }
     out->phi = (real_t)best_phi * R(1.0 / 256);
     /* a peak the chosen set leaves out, more than twice its dimmer pair's line (the
-       sun's lines made no set), or a types 1-4 reading that fits poorly beside stray peaks */
+       sun's lines made no set), or a poor fit among stray peaks */
     for (i = 0; i < n; i++)
-        if (!(best_set & kPeakBit[i]) && (pk->value[i] > 2 * pick_lo || (out->type && best_phi > SS_STRAY_SHARED_PHI))) {
+        if (!(best_set & kPeakBit[i]) && (pk->value[i] > 2 * pick_lo || best_phi > SS_STRAY_PHI)) {
             out->type = 255;
             return SS_FAULT_AMBIGUOUS;
         }

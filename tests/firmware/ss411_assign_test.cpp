@@ -60,7 +60,7 @@ std::vector<int> assigned(const ss_peaks_t& pk, const ss_assign_t& as) {
 
 TEST(Ss411Assign, FourCleanPeaksBothRulesAgree) {
     Sensor s;
-    const ss_peaks_t pk = peaks(lines(s, 150, 100, 2600));
+    const ss_peaks_t pk = peaks(lines(s, 150, 100, 1600));
     ss_assign_t a{}, b{};
     ASSERT_EQ(ss_assign(&pk, &s.d, s.p.spacing_tol_px, &a), SS_OK);
     ASSERT_EQ(ss_assign_stray(&pk, &s.p, &s.d, &b), SS_OK);
@@ -117,15 +117,21 @@ TEST(Ss411Assign, GlintAsBrightAsTheSunAfterTheFallOffIsAmbiguous) {
     EXPECT_EQ(as.type, 255);
 }
 
-TEST(Ss411Assign, BrighterGlintLinesStillLoseToTheSunFarOffAxis) {
+TEST(Ss411Assign, GlintBrighterThanTheSunsLinesIsNeverTakenForTheSun) {
     // The sun 70 deg off axis (its lines dimmed by the cosine and the Fresnel loss) and a
     // glint of half its irradiance 34 deg off: the glint's raw lines are 1.4 times the
-    // sun's, yet the sun is the brighter source once the fall-off is taken out.
+    // sun's. The glint's own set is 1.7 times dimmer than the sun once the fall-off is
+    // taken out, but a set mixing the glint's x pair with the sun's y pair comes within
+    // the factor 1.5 of the sun: no fix, and never the glint's direction.
     Sensor s;
     const ss_peaks_t pk = peaks(lines(s, 85, 185, 1300) + lines(s, 150, 100, 1850));
     ss_assign_t as{};
-    ASSERT_EQ(ss_assign_stray(&pk, &s.p, &s.d, &as), SS_OK);
-    EXPECT_EQ(assigned(pk, as), (std::vector<int>{68, 102, 179, 191}));
+    EXPECT_EQ(ss_assign_stray(&pk, &s.p, &s.d, &as), SS_FAULT_AMBIGUOUS);
+    // with the glint's raw lines at 700, the mixed sets' pairs differ by more than 1.5 and
+    // are no candidates: the sun's own set is taken
+    const ss_peaks_t dimmer = peaks(lines(s, 85, 185, 1300) + lines(s, 150, 100, 700));
+    ASSERT_EQ(ss_assign_stray(&dimmer, &s.p, &s.d, &as), SS_OK);
+    EXPECT_EQ(assigned(dimmer, as), (std::vector<int>{68, 102, 179, 191}));
 }
 
 TEST(Ss411Assign, BrightPeakLeftUnexplainedMeansNoFix) {
@@ -146,15 +152,15 @@ TEST(Ss411Assign, PairsOfInconsistentBrightnessAreNotASet) {
     EXPECT_EQ(ss_assign_stray(&pk, &s.p, &s.d, &as), SS_FAULT_SPACING);
 }
 
-TEST(Ss411Assign, UpToFourPeaksFollowThePapersCases) {
-    // the same four peaks alone: the stray-light rule defers to ss_assign, which looks at
-    // the spacings only (the firmware's behaviour on clean images is unchanged)
+TEST(Ss411Assign, UpToFourPeaksFollowThePapersCasesThenTheBrightnessTest) {
+    // the same four peaks alone: the stray-light rule takes ss_assign's choice (the paper's
+    // cases, the firmware's behaviour on clean images) and then rejects it, as a pair 2.6
+    // times dimmer than the other is no sun's (a glint line taken for a sun line)
     Sensor s;
     const ss_peaks_t pk = peaks({{110, 2600}, {144, 2600}, {180, 1000}, {191, 1000}});
     ss_assign_t a{}, b{};
-    ASSERT_EQ(ss_assign(&pk, &s.d, s.p.spacing_tol_px, &a), SS_OK);
-    ASSERT_EQ(ss_assign_stray(&pk, &s.p, &s.d, &b), SS_OK);
-    EXPECT_EQ(assigned(pk, a), assigned(pk, b));
+    EXPECT_EQ(ss_assign(&pk, &s.d, s.p.spacing_tol_px, &a), SS_OK);
+    EXPECT_EQ(ss_assign_stray(&pk, &s.p, &s.d, &b), SS_FAULT_AMBIGUOUS);
 }
 
 TEST(Ss411Assign, TooFewPeaksAndNoMatch) {
