@@ -19,18 +19,28 @@
  *     magnitude is >= 1, and otherwise a finite, meaningless value (never a NaN);
  *     0 x infinity gives a signed zero.
  *
- * How it is written for SDCC (mcs51):
- *   - __fsmul must be __reentrant (SDCC's own prototype: the second argument comes on
- *     the stack). It only passes both arguments on to fsmul_core(), which is not
- *     reentrant: its work variables are __data (direct addressing, no stack frame, no
- *     generic pointers) and, as it calls nothing, SDCC overlays them with the other
- *     leaf functions' (no permanent internal RAM). No interrupt handler multiplies
- *     floats, so they are never in use twice at once.
- *   - The 48-bit product of the mantissas (hidden bit set) is three rows A x b_j, each
- *     from three 8 x 8 products: SDCC compiles the product of two unsigned chars to one
- *     MUL AB (a 16-bit operand would call __mulint). Within a row a byte plus a 16-bit
- *     product never carries out of 16 bits, and the rows add as 32-bit words without
- *     a carry out: P = r0 + r1 x 2^8 + r2 x 2^16.
+ * How it is written for SDCC (mcs51), from the clocks of its generated code
+ * (sdcc --opt-code-speed, CIP-51 timing; firmware/float/README.md has the account):
+ *   - __fsmul must be __reentrant (SDCC's prototype: the second argument comes on the
+ *     stack). It only calls fsmul_core(), a non-reentrant leaf that takes the first
+ *     argument in registers and reads the second off the stack pointer (four
+ *     MOV Rn,@R1); its __data work variables (direct addressing: each byte is one MOV
+ *     operand) are overlaid with the other leaf functions' by SDCC, so they cost no
+ *     permanent internal RAM. No interrupt handler multiplies floats. (A second
+ *     parameter of a non-reentrant function would be in PDATA, MOVX, with the medium
+ *     model; two static __data copies made by the wrapper are 8 clocks faster but
+ *     take 8 bytes of DSEG that the firmware's overlay area does not leave.)
+ *   - Only 8x8 products, which SDCC compiles to one MUL AB each (a 16-bit operand
+ *     would call __mulint), and only 16-bit additions, which SDCC compiles to
+ *     ADD/ADDC pairs; a 32-bit sum would cost it some 30 clocks a term.
+ *   - The product is truncated as in asm/fsmul.asm: T = P >> 16 from the six byte
+ *     products of weight 2^16 and up and the high bytes of a0*b1 and a1*b0. T is low
+ *     by less than 3 (a0*b0 and two low bytes dropped); only when the rounding byte is
+ *     within that distance of the halfway point (about 2 % of calls) the dropped part
+ *     is computed exactly and the product rounded from the exact bits.
+ *   - The exponent stays in its packed position: (ea + eb - 128) x 2^7 = the top 16
+ *     bits of the result less the mantissa's top byte, whose hidden bit adds the
+ *     missing 1; a rounding carry out of the mantissa runs on into the exponent.
  */
 #include <stdint.h>
 
@@ -38,91 +48,153 @@
 #define FSMUL_NAME __fsmul
 #define FSMUL_REENTRANT __reentrant
 #define FS_DATA __data
+#define FS_IDATA __idata
+#define FS_PACKED
 #define MUL8(x, y) ((uint16_t)((x) * (y)))
 #else
 #define FSMUL_NAME fsmul_c
 #define FSMUL_REENTRANT
 #define FS_DATA
+#define FS_IDATA
+#define FS_PACKED __attribute__((packed))
 #define MUL8(x, y) ((uint16_t)((uint16_t)(x) * (uint16_t)(y)))
 #endif
-
-#define EXP_BIAS 127
-#define EXP_MAX 254
 
 typedef union {
     float f;
     uint32_t u;
+    uint16_t w[2];
     uint8_t b[4];
 } bits32;
 
+typedef union {
+    uint16_t w;
+    uint8_t b[2];
+} bits16;
 
-/* r = A x bj (24 x 8 bits) */
-#define ROW(r, bj)                                  \
-    do {                                            \
-        t = MUL8(x.b[0], bj);                       \
-        r.b[0] = (uint8_t)t;                        \
-        t = (t >> 8) + MUL8(x.b[1], bj);            \
-        r.b[1] = (uint8_t)t;                        \
-        t = (t >> 8) + MUL8(a2, bj);                \
-        r.b[2] = (uint8_t)t;                        \
-        r.b[3] = (uint8_t)(t >> 8);                 \
-    } while (0)
+/* by[0..3]: T = P >> 16 (T2..T5); by[1..4]: the packed result */
+typedef union {
+    struct FS_PACKED { uint16_t w01, w23; } a;
+    struct FS_PACKED { uint8_t t2; uint16_t w12, w34; } b;
+    struct FS_PACKED { uint32_t u; } c;
+    struct FS_PACKED { uint8_t t2; float f; } d;
+    uint8_t by[5];
+} acc_t;
 
-static float fsmul_core(float fa, float fb)
+#ifdef __SDCC
+__sfr __at(0x81) SP;
+/* fsmul_core() is called from __fsmul, which pushed _bp: the return addresses and _bp
+   lie between SP and the stacked second argument */
+#define FSMUL_B_AT ((FS_IDATA const uint32_t *)(uint8_t)(SP - 8))
+#define FSMUL_CORE_ARGS float fa
+#else
+#define FSMUL_CORE_ARGS float fa, float fb
+#endif
+
+static float fsmul_core(FSMUL_CORE_ARGS)
 {
-    FS_DATA bits32 x, y, r0, r1;
-    FS_DATA uint8_t a2, sign, sticky;
-    FS_DATA int16_t e;
-    uint16_t t;
-    uint8_t eb;
-    x.f = fa;
-    y.f = fb;
-    sign = (uint8_t)((x.b[3] ^ y.b[3]) & 0x80);
-    e = (uint8_t)((x.b[3] << 1) | (x.b[2] >> 7));
-    eb = (uint8_t)((y.b[3] << 1) | (y.b[2] >> 7));
-    if (!(uint8_t)e || !eb) {
-        x.u = 0;
-        x.b[3] = sign;
-        return x.f;
-    }
-    e += eb - EXP_BIAS;
-    a2 = (uint8_t)(x.b[2] | 0x80);
-    y.b[2] |= 0x80;
-    /* P = A b0 + A b1 x 2^8 + A b2 x 2^16 (no sum carries out of 32 bits); r0 holds
-       the first row, then the third, and ends as P bits 47..16 */
-    ROW(r0, y.b[0]);
-    ROW(r1, y.b[1]);
-    sticky = r0.b[0];
-    r1.u += r0.u >> 8;
-    sticky |= r1.b[0];
-    ROW(r0, y.b[2]);
-    r0.u += r1.u >> 8;
-    /* r0 = P bits 47..16; normalise so that r0.b[3..1] is the mantissa */
-    if (r0.b[3] & 0x80) /* product in [2, 4) */
-        e++;
-    else
-        r0.u <<= 1;
-    sticky |= (uint8_t)(r0.b[0] & 0x7F);
-    /* round to nearest, ties to even: the round bit is r0.b[0] bit 7 */
-    if ((r0.b[0] & 0x80) && (sticky || (r0.b[1] & 1))) {
-        if (++r0.b[1] == 0 && ++r0.b[2] == 0 && ++r0.b[3] == 0) {
-            r0.b[3] = 0x80; /* rounded up to the next binade */
-            e++;
+    FS_DATA bits32 fs_a, fs_b;
+    FS_DATA acc_t t;
+    FS_DATA bits16 ex;
+    FS_DATA uint8_t sign, up;
+    uint16_t s, p;
+    fs_a.f = fa;
+#ifdef __SDCC
+    fs_b.u = *FSMUL_B_AT;
+#else
+    fs_b.f = fb;
+#endif
+    sign = (uint8_t)((fs_a.b[3] ^ fs_b.b[3]) & 0x80);
+    p = fs_a.w[1] & 0x7F80;
+    if (!p) goto zero;
+    s = fs_b.w[1] & 0x7F80;
+    if (!s) goto zero;
+    ex.w = p + s - 0x4000;
+    fs_a.b[2] |= 0x80;
+    fs_b.b[2] |= 0x80;
+    /* T = P >> 16 less the dropped low part (< 3 units) */
+    s = (uint8_t)(MUL8(fs_a.b[0], fs_b.b[1]) >> 8);
+    s += (uint8_t)(MUL8(fs_a.b[1], fs_b.b[0]) >> 8);
+    s += MUL8(fs_a.b[0], fs_b.b[2]);
+    t.a.w23 = MUL8(fs_a.b[2], fs_b.b[2]);
+    p = MUL8(fs_a.b[1], fs_b.b[1]);
+    s += p;
+    if (s < p) if (++t.by[2] == 0) t.by[3]++;
+    p = MUL8(fs_a.b[2], fs_b.b[0]);
+    s += p;
+    if (s < p) if (++t.by[2] == 0) t.by[3]++;
+    t.a.w01 = s;
+    s = MUL8(fs_a.b[1], fs_b.b[2]);
+    p = MUL8(fs_a.b[2], fs_b.b[1]);
+    s += p;
+    if (s < p) t.by[3]++;
+    t.b.w12 += s;
+    if (t.b.w12 < s) t.by[3]++;
+    /* normalise: mantissa t.by[3..1], rounding byte t.by[0] */
+    if (t.by[3] & 0x80) {
+        if ((uint8_t)(t.by[0] - 0x7D) < 4) goto exact;
+        t.by[3] = (t.by[3] & 0x7F) | ex.b[0];
+        t.by[4] = ex.b[1] + 1;
+    } else {
+        if ((uint8_t)((uint8_t)(t.by[0] << 1) - 0x7A) < 7) goto exact;
+        t.c.u <<= 1;
+        t.by[4] = ex.b[1];
+        if (ex.b[0]) {
+            t.by[3] &= 0x7F;
+            t.by[4]++;
         }
     }
-    if (e <= 0) { /* tiny after rounding: flush to zero */
-        x.u = 0;
-        x.b[3] = sign;
-    } else if (e > EXP_MAX) {
-        x.u = 0x7F800000UL;
-        x.b[3] |= sign;
-    } else {
-        x.b[0] = r0.b[1];
-        x.b[1] = r0.b[2];
-        x.b[2] = (uint8_t)((r0.b[3] & 0x7F) | ((uint8_t)e << 7));
-        x.b[3] = (uint8_t)(sign | ((uint8_t)e >> 1));
+    up = t.by[0] & 0x80;
+    if ((uint8_t)(t.by[4] - 1) >= 0x7E) goto edge;
+    if (up) {
+        if (++t.by[1] == 0 && ++t.by[2] == 0) t.b.w34++;
     }
-    return x.f;
+    t.by[4] |= sign;
+    return t.d.f;
+exact:
+    {
+        FS_DATA uint8_t st;
+        p = MUL8(fs_a.b[0], fs_b.b[0]);
+        st = (uint8_t)p;
+        s = (uint8_t)(p >> 8);
+        s += (uint8_t)MUL8(fs_a.b[0], fs_b.b[1]);
+        s += (uint8_t)MUL8(fs_a.b[1], fs_b.b[0]);
+        st |= (uint8_t)s;
+        t.by[0] += (uint8_t)(s >> 8);
+        if (!(t.by[3] & 0x80)) {
+            t.c.u <<= 1;
+        } else {
+            ex.w += 0x80;
+        }
+        t.b.w34 = ex.w + t.by[3];
+        up = 0;
+        if ((t.by[0] & 0x80) && (st || (t.by[0] & 0x7F) || (t.by[1] & 1))) up = 1;
+    }
+edge:
+    if (up) {
+        if (++t.by[1] == 0 && ++t.by[2] == 0) t.b.w34++;
+    }
+    if ((uint16_t)(t.b.w34 - 0x80) < 0x7F00) {
+        t.by[4] |= sign;
+        return t.d.f;
+    }
+    if ((uint16_t)(t.b.w34 - 0x7F80) < 0x4180) {
+        fs_a.u = 0x7F800000;
+        fs_a.b[3] |= sign;
+        return fs_a.f;
+    }
+zero:
+    fs_a.u = 0;
+    fs_a.b[3] = sign;
+    return fs_a.f;
 }
 
-float FSMUL_NAME(float fa, float fb) FSMUL_REENTRANT { return fsmul_core(fa, fb); }
+float FSMUL_NAME(float fa, float fb) FSMUL_REENTRANT
+{
+#ifdef __SDCC
+    (void)fb;
+    return fsmul_core(fa);
+#else
+    return fsmul_core(fa, fb);
+#endif
+}

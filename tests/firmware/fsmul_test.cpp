@@ -329,8 +329,8 @@ TEST(FsmulTiming, AsmClocksPerPath) {
 
 TEST(FsmulTiming, CClocks) {
     Rig rig(build_of(Impl::C));
-    EXPECT_EQ(rig.call(0x40490FDB, 0x402DF854).cycles, 573u) << "pi x e";
-    EXPECT_EQ(rig.call(0x80000000, 0x40400000).cycles, 182u) << "-0 x 3";
+    EXPECT_EQ(rig.call(0x40490FDB, 0x402DF854).cycles, 393u) << "pi x e";
+    EXPECT_EQ(rig.call(0x80000000, 0x40400000).cycles, 118u) << "-0 x 3";
 }
 
 // The paper's hand-optimised multiply was 35 % faster than its C library (270 -> 175
