@@ -133,6 +133,43 @@ std::vector<Pair> edge_pairs() {
         v.push_back({a, b});
         ++near;
     }
+    // Rounding carries out of the mantissa into the exponent (b the float nearest 2/a or
+    // 4/a and its neighbours, so that the product rounds up to the next binade or stays
+    // just below it) at every result exponent, the extreme ones included: 254 -> 255
+    // (rounds up to infinity), 0 -> 1 (tininess after rounding: FLT_MIN or zero).
+    for (int e = -1; e <= 256; ++e) {
+        for (int k = 0; k < 6; ++k) {
+            const uint32_t a = with_exp(g.bits(), kBias);
+            for (double target : {2.0, 4.0}) {
+                const uint32_t b0 = bits_of(static_cast<float>(target / static_cast<double>(float_of(a))));
+                // a x b0 is near 2 (e = 128 + 1) or 4: move the result exponent to e by
+                // splitting the shift between the two operands.
+                const int shift = e - (target == 2.0 ? kBias + 1 : kBias + 2);
+                const int ea = kBias + shift / 2, eb = exponent_of(b0) + shift - shift / 2;
+                if (ea < 1 || ea > 254 || eb < 1 || eb > 254) continue;
+                for (int d = -2; d <= 2; ++d)
+                    v.push_back({with_exp(a ^ (g.bits() & kSign), ea), with_exp(b0 + static_cast<uint32_t>(d), eb)});
+            }
+        }
+    }
+    // Mantissa bytes 0x00, 0x01, 0x7F, 0x80, 0xFE, 0xFF in every position (with the
+    // hidden bit: the top byte 0x80, 0x81, 0xFF, 0xFE): every carry of the byte products'
+    // sums, taken and not taken, in both implementations.
+    {
+        const uint8_t lo[] = {0x00, 0x01, 0x7F, 0x80, 0xFE, 0xFF};
+        const uint8_t hi[] = {0x00, 0x01, 0x7F, 0x7E};
+        for (uint8_t a2 : hi)
+            for (uint8_t a1 : lo)
+                for (uint8_t a0 : lo)
+                    for (uint8_t b2 : hi)
+                        for (uint8_t b1 : lo)
+                            for (uint8_t b0 : lo) {
+                                if ((a0 ^ b1 ^ a1 ^ b0) & 1) continue;  // a quarter of the combinations
+                                const uint32_t a = static_cast<uint32_t>(a2) << 16 | a1 << 8 | a0;
+                                const uint32_t b = static_cast<uint32_t>(b2) << 16 | b1 << 8 | b0;
+                                v.push_back({with_exp(a, 100 + (a0 & 15)), with_exp(b, 150 - (b1 & 15))});
+                            }
+    }
     // Results at the underflow threshold: exponent sums 124..130 with mantissas near
     // the binade ends (rounding up into 2^-126 and the tininess-after-rounding cases).
     // And at the overflow threshold: sums 378..383.
@@ -177,6 +214,28 @@ TEST(FsmulReference, MatchesHostIeeeOnNormalResults) {
         ++checked;
     }
     EXPECT_GT(checked, 400000u);
+}
+
+// The edge set reaches the boundaries it is meant to: products below 2^128 that round up
+// to infinity, products below 2^-126 that round up to FLT_MIN, and exact ties (the exact
+// product in double: 48 significant bits fit its 53).
+TEST(FsmulReference, EdgeSetReachesTheBoundaries) {
+    size_t to_inf = 0, to_min = 0, flushed = 0, ties = 0;
+    for (const auto& p : edge_pairs()) {
+        const int ea = exponent_of(p.a), eb = exponent_of(p.b);
+        if (ea == 0 || ea == 255 || eb == 0 || eb == 255) continue;
+        const double x = std::fabs(static_cast<double>(float_of(p.a)) * static_cast<double>(float_of(p.b)));
+        const uint32_t r = reference(p.a, p.b) & ~kSign;
+        if (x < std::ldexp(1.0, 128) && r == kInf) ++to_inf;
+        if (x < std::ldexp(1.0, -126) && r == 0x00800000u) ++to_min;
+        if (x < std::ldexp(1.0, -126) && x > std::ldexp(1.0, -127) && r == 0) ++flushed;
+        const double m = std::ldexp(x, -std::ilogb(x) + 23);  // the product scaled to [2^23, 2^24)
+        if (m - std::floor(m) == 0.5) ++ties;
+    }
+    EXPECT_GT(to_inf, 10u);
+    EXPECT_GT(to_min, 10u);
+    EXPECT_GT(flushed, 10u);
+    EXPECT_GT(ties, 1000u);
 }
 
 TEST(FsmulReference, ZeroDenormalAndGarbageInputs) {
