@@ -130,7 +130,10 @@ static float fsmul_core(FSMUL_CORE_ARGS)
     if (s < p) t.by[3]++;
     t.b.w12 += s;
     if (t.b.w12 < s) t.by[3]++;
-    /* normalise: mantissa t.by[3..1], rounding byte t.by[0] */
+    /* normalise: mantissa t.by[3..1], rounding byte t.by[0]; a rounding byte within 3
+       below the halfway point (within 6 once shifted) takes the exact path. Then pack:
+       t.by[4]:t.by[3] = ex + 2^7 n + the mantissa's top byte (n = 1 for a product >= 2),
+       whose hidden bit adds the exponent's missing 1: ex's low byte is 0 or 0x80 */
     if (t.by[3] & 0x80) {
         if ((uint8_t)(t.by[0] - 0x7D) < 4) goto exact;
         t.by[3] = (t.by[3] & 0x7F) | ex.b[0];
@@ -145,6 +148,7 @@ static float fsmul_core(FSMUL_CORE_ARGS)
         }
     }
     up = t.by[0] & 0x80;
+    /* result exponents 2..253 cannot leave the normal range, even rounded up */
     if ((uint8_t)(t.by[4] - 1) >= 0x7E) goto edge;
     if (up) {
         if (++t.by[1] == 0 && ++t.by[2] == 0) t.b.w34++;
@@ -171,6 +175,8 @@ exact:
         if ((t.by[0] & 0x80) && (st || (t.by[0] & 0x7F) || (t.by[1] & 1))) up = 1;
     }
 edge:
+    /* the range ends: t.b.w34 = E x 2^7 + the mantissa's 7 top bits, modulo 2^16; E is
+       -125 .. 385, so 0xC100 and up is an underflow, 0x7F80 .. 0xC0FF an overflow */
     if (up) {
         if (++t.by[1] == 0 && ++t.by[2] == 0) t.b.w34++;
     }
