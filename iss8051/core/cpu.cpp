@@ -34,7 +34,7 @@ const char* to_string(ResetCause c) {
 }
 
 Cpu::Cpu(const DeviceConfig& dev, CpuOptions opt)
-    : dev_(dev), opt_(opt), sfr_(bus_.storage()), code_(0x10000, 0xFF), xram_(dev.xram_size, 0), xram_watch_(dev.xram_size, 0),
+    : dev_(dev), opt_(opt), code_(0x10000, 0xFF), xram_(dev.xram_size, 0), xram_watch_(dev.xram_size, 0),
       xram_mask_(static_cast<uint16_t>(dev.xram_size - 1)), flash_last_(dev.flash_last),
       fetch_fast_limit_(static_cast<uint16_t>(dev.flash_last >= 0xFFFF ? 0xFFFF : dev.flash_last - 2)) {
     // The core implements ACC, B, SP, DPTR as plain storage and PSW, PCON (and on the F41x
@@ -121,8 +121,8 @@ void Cpu::reset(ResetCause cause, uint32_t addr) {
 }
 
 uint8_t Cpu::psw() const {
-    const uint8_t p = static_cast<uint8_t>(__builtin_parity(sfr_[0x60]));
-    return static_cast<uint8_t>((sfr_[0x50] & ~psw::P) | p);
+    const uint8_t p = static_cast<uint8_t>(__builtin_parity(regs()[0x60]));
+    return static_cast<uint8_t>((regs()[0x50] & ~psw::P) | p);
 }
 
 uint8_t Cpu::sfr_read(uint8_t addr, bool rmw) {
@@ -160,13 +160,13 @@ void Cpu::sfr_write(uint8_t addr, uint8_t value) {
 }
 
 template <bool O>
-bool Cpu::rd_bit(uint8_t bit, bool rmw) {
+inline bool Cpu::rd_bit(Hot& h, uint8_t bit, bool rmw) {
     if (bit < 0x80) return (rd_iram<O>(static_cast<uint8_t>(0x20 + (bit >> 3))) >> (bit & 7)) & 1;
-    return (bus_.read(bit & 0xF8, rmw) >> (bit & 7)) & 1;
+    return (rd_sfr(h, bit & 0xF8, rmw) >> (bit & 7)) & 1;
 }
 
 template <bool O>
-void Cpu::wr_bit(uint8_t bit, bool v) {
+inline void Cpu::wr_bit(Hot& h, uint8_t bit, bool v) {
     const uint8_t mask = static_cast<uint8_t>(1u << (bit & 7));
     if (bit < 0x80) {
         // Reported as a write only: the bit replaces whatever was there.
@@ -176,19 +176,19 @@ void Cpu::wr_bit(uint8_t bit, bool v) {
         return;
     }
     const uint8_t addr = bit & 0xF8;
-    const uint8_t old = bus_.read(addr, true);  // bit writes read the latch
-    bus_.write(addr, static_cast<uint8_t>(v ? (old | mask) : (old & ~mask)));
+    const uint8_t old = rd_sfr(h, addr, true);  // bit writes read the latch
+    wr_sfr(h, addr, static_cast<uint8_t>(v ? (old | mask) : (old & ~mask)));
 }
 
 template <bool O>
-uint16_t Cpu::ri_xaddr(unsigned i) {
+inline uint16_t Cpu::ri_xaddr(unsigned i) {
     const uint8_t lo = rd_iram<O>(rn_addr(i));
     if (dev_.xram_page_emi0cn) return static_cast<uint16_t>((bus_.reg(sfr::EMI0CN) & dev_.xram_page_mask) << 8 | lo);
     return static_cast<uint16_t>(bus_.reg(sfr::P2) << 8 | lo);
 }
 
 template <bool O>
-uint8_t Cpu::movx_read(uint16_t addr) {
+inline uint8_t Cpu::movx_read(uint16_t addr) {
     if (static_cast<int32_t>(addr) == opt_.simif_addr) [[unlikely]] {
         request_stop(StopReason::SimifRead);
         return 0;
@@ -202,8 +202,8 @@ uint8_t Cpu::movx_read(uint16_t addr) {
 }
 
 template <bool O>
-void Cpu::movx_write(uint16_t addr, uint8_t v) {
-    if (xdata_hook_ && xdata_hook_->xdata_write(addr, v)) return;
+inline void Cpu::movx_write(Hot& h, uint16_t addr, uint8_t v) {
+    if (xdata_hook_ && outline(h, [&] { return xdata_hook_->xdata_write(addr, v); })) return;
     if (static_cast<int32_t>(addr) == opt_.simif_addr) [[unlikely]] {
         if (simif_state_ == SimifState::PutChar) {
             simif_out_.push_back(static_cast<char>(v));
@@ -224,7 +224,7 @@ void Cpu::movx_write(uint16_t addr, uint8_t v) {
     xram_[at] = v;
 }
 
-void Cpu::add(uint8_t v, bool carry_in) {
+inline void Cpu::add(uint8_t v, bool carry_in) {
     const uint8_t a = acc();
     const unsigned c = carry_in ? 1 : 0;
     const unsigned sum = a + v + c;
@@ -236,7 +236,7 @@ void Cpu::add(uint8_t v, bool carry_in) {
                                   (ac ? psw::AC : 0) | (ov ? psw::OV : 0));
 }
 
-void Cpu::subb(uint8_t v) {
+inline void Cpu::subb(uint8_t v) {
     const uint8_t a = acc();
     const unsigned c = cy() ? 1 : 0;
     const int diff = a - v - static_cast<int>(c);
@@ -247,19 +247,6 @@ void Cpu::subb(uint8_t v) {
     acc() = r;
     pswr() = static_cast<uint8_t>((pswr() & ~(psw::CY | psw::AC | psw::OV)) | (cy_out ? psw::CY : 0) |
                                   (ac ? psw::AC : 0) | (ov ? psw::OV : 0));
-}
-
-void Cpu::jump(uint16_t target, uint16_t self) {
-    pc_ = target;
-    charge(flow_penalty_);
-    if (target == self && stop_on_self_jump_) [[unlikely]] request_stop(StopReason::SelfJump);
-}
-
-void Cpu::branch(bool taken, uint16_t target) {
-    if (taken) {
-        pc_ = target;
-        charge(taken_extra_[code_[inst_pc_]] + flow_penalty_);
-    }
 }
 
 void Cpu::halt_clock() {
@@ -279,7 +266,7 @@ void Cpu::vector_interrupt(unsigned source) {
         push<false>(static_cast<uint8_t>(pc_ >> 8));
     } else {
         in_vector_ = true;
-        vector_sp_ = sfr_[0x01];
+        vector_sp_ = regs()[0x01];
         push<true>(static_cast<uint8_t>(pc_));
         push<true>(static_cast<uint8_t>(pc_ >> 8));
         in_vector_ = false;
@@ -335,7 +322,7 @@ void Cpu::report_access(RamSpace space, bool write, uint16_t addr, uint8_t hit) 
 
 void Cpu::report_wrap() {
     StackEvent e{};
-    e.sp = sfr_[0x01];
+    e.sp = regs()[0x01];
     e.wrapped = true;
     e.interrupt = in_vector_;
     e.sp_before = in_vector_ ? vector_sp_ : inst_sp_;
@@ -370,11 +357,11 @@ void Cpu::after_observed(uint8_t op, uint16_t pc, uint8_t sp_before, size_t rese
     if ((f == Flow::Call || f == Flow::Ret || f == Flow::Reti ||
          (f == Flow::Jump && !jump_watch_.empty() && jump_watch_[pc_])) &&
         resets_.size() == resets_before) {
-        const FlowEvent e{f, pc, pc_, sp_before, sfr_[0x01], inst_start_, now_};
+        const FlowEvent e{f, pc, pc_, sp_before, regs()[0x01], inst_start_, now_};
         for (auto* o : flow_observers_) o->on_flow(e);
         changed = true;
     }
-    const uint8_t sp = sfr_[0x01];
+    const uint8_t sp = regs()[0x01];
     if (sp_loaded_ || sp < sp_lo_ || sp > sp_hi_) {
         StackEvent e{};
         e.sp = sp;
@@ -433,34 +420,52 @@ StopReason Cpu::run(const Limits& limits) {
 
 template <bool Observed>
 StopReason Cpu::loop(const Limits& limits) {
+    // The hot state lives in locals (see Hot); the one event check per instruction is
+    // against the scheduler's next deadline, which also holds the interrupt controller's
+    // next serviceable request, the cycle limit and every stop request (poke).
+    Hot h = hot();
+    const uint8_t* const code = code_.data();
+    auto serve = [&]() {
+        sync_out(h);
+        const bool stop = service(limits);
+        sync_in(h);
+        return stop;
+    };
     if (limits.max_instructions == UINT64_MAX && stop_at_ < 0) {
         // A run to a cycle limit or a stop request (the runner's): the cycle limit is a
         // scheduler event, so one comparison per instruction covers everything.
         for (;;) {
-            if (now_ >= sched_.next()) [[unlikely]] {
-                if (service(limits)) return stop_;
+            if (h.now >= sched_.next().n) [[unlikely]] {
+                if (serve()) return stop_;
             }
-            if constexpr (Observed) observed_step<true>();
-            else execute<false>();
+            if constexpr (Observed) observed_step<true>(h, code);
+            else execute<false>(h, code);
         }
     }
     for (;;) {
-        if (instructions_ >= limits.max_instructions) [[unlikely]] return stop_ = StopReason::MaxInstructions;
-        if (now_ >= sched_.next()) [[unlikely]] {
-            if (service(limits)) return stop_;
+        if (h.count >= limits.max_instructions) [[unlikely]] {
+            sync_out(h);
+            return stop_ = StopReason::MaxInstructions;
         }
-        if (static_cast<int32_t>(pc_) == stop_at_) [[unlikely]] return stop_ = StopReason::StopAddress;
-        if constexpr (Observed) observed_step<true>();
-        else execute<false>();
+        if (h.now >= sched_.next().n) [[unlikely]] {
+            if (serve()) return stop_;
+        }
+        if (static_cast<int32_t>(h.pc) == stop_at_) [[unlikely]] {
+            sync_out(h);
+            return stop_ = StopReason::StopAddress;
+        }
+        if constexpr (Observed) observed_step<true>(h, code);
+        else execute<false>(h, code);
     }
 }
 
 template <bool Observed>
-void Cpu::observed_step() {
+void Cpu::observed_step(Hot& h, const uint8_t* code) {
     static_assert(Observed);
+    sync_out(h);
     const uint16_t pc = pc_;
-    const uint8_t op = code_[pc];
-    const uint8_t sp = sfr_[0x01];
+    const uint8_t op = code[pc];
+    const uint8_t sp = regs()[0x01];
     const size_t resets = resets_.size();
     inst_start_ = now_;
     inst_pc_ = pc;
@@ -470,9 +475,12 @@ void Cpu::observed_step() {
         starting_.clear();
     }
     for (auto* o : instr_observers_) o->before_instruction(pc, now_);
-    execute<true>();
+    sync_in(h);
+    execute<true>(h, code);
+    sync_out(h);
     after_observed(op, pc, sp, resets);
     for (auto* o : instr_observers_) o->after_instruction(pc, now_);
+    sync_in(h);
 }
 
 void Cpu::step() {
@@ -487,26 +495,30 @@ void Cpu::step() {
 }
 
 template <bool O>
-void Cpu::execute() {
-    const uint16_t pc = pc_;
+void Cpu::execute(Hot& h, const uint8_t* code) {
+    const uint16_t pc = h.pc;
     if (pc > fetch_fast_limit_) [[unlikely]] {
         // Near the end of flash: an instruction any byte of which lies above the last
         // flash byte is a Flash Error reset (RSTSRC.FERROR).
-        if (pc + kOpLength[code_[pc]] - 1u > flash_last_) {
+        if (pc + kOpLength[code[pc]] - 1u > flash_last_) {
             inst_pc_ = pc;
-            flash_error(pc > flash_last_ ? pc : flash_last_ + 1);
+            outline(h, [&] { flash_error(pc > flash_last_ ? pc : flash_last_ + 1); });
             return;
         }
     }
     inst_pc_ = pc;
-    const uint8_t op = code_[pc];
-    const uint8_t b1 = code_[static_cast<uint16_t>(pc + 1)];
-    const uint8_t b2 = code_[static_cast<uint16_t>(pc + 2)];
-    pc_ = static_cast<uint16_t>(pc + kOpLength[op]);
-    now_.n += cyc_[op];
-    ++instructions_;
-    const uint16_t rel1 = static_cast<uint16_t>(pc_ + static_cast<int8_t>(b1));
-    const uint16_t rel2 = static_cast<uint16_t>(pc_ + static_cast<int8_t>(b2));
+    const uint8_t op = code[pc];
+    h.pc = static_cast<uint16_t>(pc + kOpLength[op]);
+    h.now += cyc_[op];
+    ++h.count;
+    const uint16_t next = h.pc;
+    if constexpr (O) sync_out(h);  // observers reached from inside see the members
+    // Operand bytes and relative targets are read where a case uses them (the compiler
+    // would otherwise compute all four for every instruction).
+#define b1 code[static_cast<uint16_t>(pc + 1)]
+#define b2 code[static_cast<uint16_t>(pc + 2)]
+#define rel1 static_cast<uint16_t>(next + static_cast<int8_t>(b1))
+#define rel2 static_cast<uint16_t>(next + static_cast<int8_t>(b2))
 
 // Rn and @Ri through the reporting accessors: RI reads the pointer register once.
 #define RN_ADDR rn_addr(op & 7)
@@ -517,32 +529,32 @@ void Cpu::execute() {
     // --- 0x00-0x0F
     case 0x00: case 0xA5: break;  // NOP; 0xA5 performs the same function (DS p.98)
     case 0x01: case 0x21: case 0x41: case 0x61: case 0x81: case 0xA1: case 0xC1: case 0xE1:
-        jump(static_cast<uint16_t>((pc_ & 0xF800) | ((op & 0xE0) << 3) | b1), pc);  // AJMP
+        jump(h, static_cast<uint16_t>((h.pc & 0xF800) | ((op & 0xE0) << 3) | b1), pc);  // AJMP
         break;
-    case 0x02: jump(static_cast<uint16_t>(b1 << 8 | b2), pc); break;  // LJMP
+    case 0x02: jump(h, static_cast<uint16_t>(b1 << 8 | b2), pc); break;  // LJMP
     case 0x03: acc() = static_cast<uint8_t>(acc() >> 1 | acc() << 7); break;  // RR A
     case 0x04: ++acc(); break;
-    case 0x05: wr_direct<O>(b1, static_cast<uint8_t>(rd_direct_rmw<O>(b1) + 1)); break;
+    case 0x05: wr_direct<O>(h, b1, static_cast<uint8_t>(rd_direct_rmw<O>(h, b1) + 1)); break;
     case 0x06: case 0x07: { const uint8_t at = RI; wr_iram<O>(at, static_cast<uint8_t>(rd_iram<O>(at) + 1)); break; }
     case 0x08: case 0x09: case 0x0A: case 0x0B: case 0x0C: case 0x0D: case 0x0E: case 0x0F: WR_RN(RD_RN + 1); break;
     // --- 0x10-0x1F
     case 0x10: {  // JBC bit,rel
-        const bool set = rd_bit<O>(b1, true);
-        if (set) wr_bit<O>(b1, false);
-        branch(set, rel2);
+        const bool set = rd_bit<O>(h, b1, true);
+        if (set) wr_bit<O>(h, b1, false);
+        branch(h, set, rel2, op);
         break;
     }
     case 0x11: case 0x31: case 0x51: case 0x71: case 0x91: case 0xB1: case 0xD1: case 0xF1:  // ACALL
-        push<O>(static_cast<uint8_t>(pc_));
-        push<O>(static_cast<uint8_t>(pc_ >> 8));
-        pc_ = static_cast<uint16_t>((pc_ & 0xF800) | ((op & 0xE0) << 3) | b1);
-        charge(flow_penalty_);
+        push<O>(static_cast<uint8_t>(h.pc));
+        push<O>(static_cast<uint8_t>(h.pc >> 8));
+        h.pc = static_cast<uint16_t>((h.pc & 0xF800) | ((op & 0xE0) << 3) | b1);
+        h.now += (flow_penalty_);
         break;
     case 0x12:  // LCALL
-        push<O>(static_cast<uint8_t>(pc_));
-        push<O>(static_cast<uint8_t>(pc_ >> 8));
-        pc_ = static_cast<uint16_t>(b1 << 8 | b2);
-        charge(flow_penalty_);
+        push<O>(static_cast<uint8_t>(h.pc));
+        push<O>(static_cast<uint8_t>(h.pc >> 8));
+        h.pc = static_cast<uint16_t>(b1 << 8 | b2);
+        h.now += (flow_penalty_);
         break;
     case 0x13: {  // RRC A
         const bool c = acc() & 1;
@@ -551,31 +563,31 @@ void Cpu::execute() {
         break;
     }
     case 0x14: --acc(); break;
-    case 0x15: wr_direct<O>(b1, static_cast<uint8_t>(rd_direct_rmw<O>(b1) - 1)); break;
+    case 0x15: wr_direct<O>(h, b1, static_cast<uint8_t>(rd_direct_rmw<O>(h, b1) - 1)); break;
     case 0x16: case 0x17: { const uint8_t at = RI; wr_iram<O>(at, static_cast<uint8_t>(rd_iram<O>(at) - 1)); break; }
     case 0x18: case 0x19: case 0x1A: case 0x1B: case 0x1C: case 0x1D: case 0x1E: case 0x1F: WR_RN(RD_RN - 1); break;
     // --- 0x20-0x2F
-    case 0x20: branch(rd_bit<O>(b1, false), rel2); break;  // JB
+    case 0x20: branch(h, rd_bit<O>(h, b1, false), rel2, op); break;  // JB
     case 0x22: {  // RET
         const uint8_t hi = pop<O>();
         const uint8_t lo = pop<O>();
-        pc_ = static_cast<uint16_t>(hi << 8 | lo);
-        charge(flow_penalty_);
+        h.pc = static_cast<uint16_t>(hi << 8 | lo);
+        h.now += (flow_penalty_);
         break;
     }
     case 0x23: acc() = static_cast<uint8_t>(acc() << 1 | acc() >> 7); break;  // RL A
     case 0x24: add(b1, false); break;
-    case 0x25: add(rd_direct<O>(b1), false); break;
+    case 0x25: add(rd_direct<O>(h, b1), false); break;
     case 0x26: case 0x27: add(rd_iram<O>(RI), false); break;
     case 0x28: case 0x29: case 0x2A: case 0x2B: case 0x2C: case 0x2D: case 0x2E: case 0x2F: add(RD_RN, false); break;
     // --- 0x30-0x3F
-    case 0x30: branch(!rd_bit<O>(b1, false), rel2); break;  // JNB
+    case 0x30: branch(h, !rd_bit<O>(h, b1, false), rel2, op); break;  // JNB
     case 0x32: {  // RETI
         const uint8_t hi = pop<O>();
         const uint8_t lo = pop<O>();
-        pc_ = static_cast<uint16_t>(hi << 8 | lo);
-        charge(flow_penalty_);
-        irq_->on_reti();
+        h.pc = static_cast<uint16_t>(hi << 8 | lo);
+        h.now += (flow_penalty_);
+        outline(h, [&] { irq_->on_reti(); });
         break;
     }
     case 0x33: {  // RLC A
@@ -585,113 +597,113 @@ void Cpu::execute() {
         break;
     }
     case 0x34: add(b1, cy()); break;
-    case 0x35: add(rd_direct<O>(b1), cy()); break;
+    case 0x35: add(rd_direct<O>(h, b1), cy()); break;
     case 0x36: case 0x37: add(rd_iram<O>(RI), cy()); break;
     case 0x38: case 0x39: case 0x3A: case 0x3B: case 0x3C: case 0x3D: case 0x3E: case 0x3F: add(RD_RN, cy()); break;
     // --- 0x40-0x4F
-    case 0x40: branch(cy(), rel1); break;  // JC
-    case 0x42: wr_direct<O>(b1, rd_direct_rmw<O>(b1) | acc()); break;
-    case 0x43: wr_direct<O>(b1, rd_direct_rmw<O>(b1) | b2); break;
+    case 0x40: branch(h, cy(), rel1, op); break;  // JC
+    case 0x42: wr_direct<O>(h, b1, rd_direct_rmw<O>(h, b1) | acc()); break;
+    case 0x43: wr_direct<O>(h, b1, rd_direct_rmw<O>(h, b1) | b2); break;
     case 0x44: acc() |= b1; break;
-    case 0x45: acc() |= rd_direct<O>(b1); break;
+    case 0x45: acc() |= rd_direct<O>(h, b1); break;
     case 0x46: case 0x47: acc() |= rd_iram<O>(RI); break;
     case 0x48: case 0x49: case 0x4A: case 0x4B: case 0x4C: case 0x4D: case 0x4E: case 0x4F: acc() |= RD_RN; break;
     // --- 0x50-0x5F
-    case 0x50: branch(!cy(), rel1); break;  // JNC
-    case 0x52: wr_direct<O>(b1, rd_direct_rmw<O>(b1) & acc()); break;
-    case 0x53: wr_direct<O>(b1, rd_direct_rmw<O>(b1) & b2); break;
+    case 0x50: branch(h, !cy(), rel1, op); break;  // JNC
+    case 0x52: wr_direct<O>(h, b1, rd_direct_rmw<O>(h, b1) & acc()); break;
+    case 0x53: wr_direct<O>(h, b1, rd_direct_rmw<O>(h, b1) & b2); break;
     case 0x54: acc() &= b1; break;
-    case 0x55: acc() &= rd_direct<O>(b1); break;
+    case 0x55: acc() &= rd_direct<O>(h, b1); break;
     case 0x56: case 0x57: acc() &= rd_iram<O>(RI); break;
     case 0x58: case 0x59: case 0x5A: case 0x5B: case 0x5C: case 0x5D: case 0x5E: case 0x5F: acc() &= RD_RN; break;
     // --- 0x60-0x6F
-    case 0x60: branch(acc() == 0, rel1); break;  // JZ
-    case 0x62: wr_direct<O>(b1, rd_direct_rmw<O>(b1) ^ acc()); break;
-    case 0x63: wr_direct<O>(b1, rd_direct_rmw<O>(b1) ^ b2); break;
+    case 0x60: branch(h, acc() == 0, rel1, op); break;  // JZ
+    case 0x62: wr_direct<O>(h, b1, rd_direct_rmw<O>(h, b1) ^ acc()); break;
+    case 0x63: wr_direct<O>(h, b1, rd_direct_rmw<O>(h, b1) ^ b2); break;
     case 0x64: acc() ^= b1; break;
-    case 0x65: acc() ^= rd_direct<O>(b1); break;
+    case 0x65: acc() ^= rd_direct<O>(h, b1); break;
     case 0x66: case 0x67: acc() ^= rd_iram<O>(RI); break;
     case 0x68: case 0x69: case 0x6A: case 0x6B: case 0x6C: case 0x6D: case 0x6E: case 0x6F: acc() ^= RD_RN; break;
     // --- 0x70-0x7F
-    case 0x70: branch(acc() != 0, rel1); break;  // JNZ
-    case 0x72: if (rd_bit<O>(b1, false)) set_cy(true); break;  // ORL C,bit
-    case 0x73: jump(static_cast<uint16_t>(acc() + dptr()), pc); break;  // JMP @A+DPTR
+    case 0x70: branch(h, acc() != 0, rel1, op); break;  // JNZ
+    case 0x72: if (rd_bit<O>(h, b1, false)) set_cy(true); break;  // ORL C,bit
+    case 0x73: jump(h, static_cast<uint16_t>(acc() + dptr()), pc); break;  // JMP @A+DPTR
     case 0x74: acc() = b1; break;
-    case 0x75: wr_direct<O>(b1, b2); break;
+    case 0x75: wr_direct<O>(h, b1, b2); break;
     case 0x76: case 0x77: wr_iram<O>(RI, b1); break;
     case 0x78: case 0x79: case 0x7A: case 0x7B: case 0x7C: case 0x7D: case 0x7E: case 0x7F: WR_RN(b1); break;
     // --- 0x80-0x8F
-    case 0x80: jump(rel1, pc); break;  // SJMP
-    case 0x82: if (!rd_bit<O>(b1, false)) set_cy(false); break;  // ANL C,bit
+    case 0x80: jump(h, rel1, pc); break;  // SJMP
+    case 0x82: if (!rd_bit<O>(h, b1, false)) set_cy(false); break;  // ANL C,bit
     case 0x83: case 0x93: {  // MOVC A,@A+PC / MOVC A,@A+DPTR
-        const uint16_t at = static_cast<uint16_t>(acc() + (op == 0x83 ? pc_ : dptr()));
-        if (at > flash_last_ || (movc_guard_ && !movc_guard_(inst_pc_, at))) [[unlikely]] {
-            flash_error(at);
+        const uint16_t at = static_cast<uint16_t>(acc() + (op == 0x83 ? h.pc : dptr()));
+        if (at > flash_last_ || (movc_guard_ && !outline(h, [&] { return movc_guard_(inst_pc_, at); }))) [[unlikely]] {
+            outline(h, [&] { flash_error(at); });
             break;
         }
-        acc() = code_[at];
-        if (opt_.timing == TimingMode::Cip51) charge((at & 1 ? kMovcOddAddressPenalty : 0) + movc_penalty_);
+        acc() = code[at];
+        if (opt_.timing == TimingMode::Cip51) h.now += ((at & 1 ? kMovcOddAddressPenalty : 0) + movc_penalty_);
         break;
     }
     case 0x84: {  // DIV AB
-        const uint8_t a = acc(), bb = sfr_[0x70];
+        const uint8_t a = acc(), bb = regs()[0x70];
         pswr() &= static_cast<uint8_t>(~(psw::CY | psw::OV));
         if (bb == 0) {
             pswr() |= psw::OV;  // A and B are left as they were
         } else {
             acc() = static_cast<uint8_t>(a / bb);
-            sfr_[0x70] = static_cast<uint8_t>(a % bb);
+            regs()[0x70] = static_cast<uint8_t>(a % bb);
         }
         break;
     }
-    case 0x85: wr_direct<O>(b2, rd_direct<O>(b1)); break;  // MOV direct(dst=b2),direct(src=b1)
-    case 0x86: case 0x87: wr_direct<O>(b1, rd_iram<O>(RI)); break;
-    case 0x88: case 0x89: case 0x8A: case 0x8B: case 0x8C: case 0x8D: case 0x8E: case 0x8F: wr_direct<O>(b1, RD_RN); break;
+    case 0x85: wr_direct<O>(h, b2, rd_direct<O>(h, b1)); break;  // MOV direct(dst=b2),direct(src=b1)
+    case 0x86: case 0x87: wr_direct<O>(h, b1, rd_iram<O>(RI)); break;
+    case 0x88: case 0x89: case 0x8A: case 0x8B: case 0x8C: case 0x8D: case 0x8E: case 0x8F: wr_direct<O>(h, b1, RD_RN); break;
     // --- 0x90-0x9F
-    case 0x90: sfr_[0x03] = b1; sfr_[0x02] = b2; break;  // MOV DPTR,#data16
-    case 0x92: wr_bit<O>(b1, cy()); break;
+    case 0x90: regs()[0x03] = b1; regs()[0x02] = b2; break;  // MOV DPTR,#data16
+    case 0x92: wr_bit<O>(h, b1, cy()); break;
     case 0x94: subb(b1); break;
-    case 0x95: subb(rd_direct<O>(b1)); break;
+    case 0x95: subb(rd_direct<O>(h, b1)); break;
     case 0x96: case 0x97: subb(rd_iram<O>(RI)); break;
     case 0x98: case 0x99: case 0x9A: case 0x9B: case 0x9C: case 0x9D: case 0x9E: case 0x9F: subb(RD_RN); break;
     // --- 0xA0-0xAF
-    case 0xA0: if (!rd_bit<O>(b1, false)) set_cy(true); break;  // ORL C,/bit
-    case 0xA2: set_cy(rd_bit<O>(b1, false)); break;
-    case 0xA3: if (++sfr_[0x02] == 0) ++sfr_[0x03]; break;  // INC DPTR
+    case 0xA0: if (!rd_bit<O>(h, b1, false)) set_cy(true); break;  // ORL C,/bit
+    case 0xA2: set_cy(rd_bit<O>(h, b1, false)); break;
+    case 0xA3: if (++regs()[0x02] == 0) ++regs()[0x03]; break;  // INC DPTR
     case 0xA4: {  // MUL AB
-        const unsigned p = acc() * sfr_[0x70];
+        const unsigned p = acc() * regs()[0x70];
         acc() = static_cast<uint8_t>(p);
-        sfr_[0x70] = static_cast<uint8_t>(p >> 8);
+        regs()[0x70] = static_cast<uint8_t>(p >> 8);
         pswr() = static_cast<uint8_t>((pswr() & ~(psw::CY | psw::OV)) | (p > 0xFF ? psw::OV : 0));
         break;
     }
-    case 0xA6: case 0xA7: { const uint8_t v = rd_direct<O>(b1); wr_iram<O>(RI, v); break; }
-    case 0xA8: case 0xA9: case 0xAA: case 0xAB: case 0xAC: case 0xAD: case 0xAE: case 0xAF: WR_RN(rd_direct<O>(b1)); break;
+    case 0xA6: case 0xA7: { const uint8_t v = rd_direct<O>(h, b1); wr_iram<O>(RI, v); break; }
+    case 0xA8: case 0xA9: case 0xAA: case 0xAB: case 0xAC: case 0xAD: case 0xAE: case 0xAF: WR_RN(rd_direct<O>(h, b1)); break;
     // --- 0xB0-0xBF
-    case 0xB0: if (rd_bit<O>(b1, false)) set_cy(false); break;  // ANL C,/bit
-    case 0xB2: wr_bit<O>(b1, !rd_bit<O>(b1, true)); break;  // CPL bit
+    case 0xB0: if (rd_bit<O>(h, b1, false)) set_cy(false); break;  // ANL C,/bit
+    case 0xB2: wr_bit<O>(h, b1, !rd_bit<O>(h, b1, true)); break;  // CPL bit
     case 0xB3: pswr() ^= psw::CY; break;
-    case 0xB4: set_cy(acc() < b1); branch(acc() != b1, rel2); break;
-    case 0xB5: { const uint8_t v = rd_direct<O>(b1); set_cy(acc() < v); branch(acc() != v, rel2); break; }
-    case 0xB6: case 0xB7: { const uint8_t v = rd_iram<O>(RI); set_cy(v < b1); branch(v != b1, rel2); break; }
+    case 0xB4: set_cy(acc() < b1); branch(h, acc() != b1, rel2, op); break;
+    case 0xB5: { const uint8_t v = rd_direct<O>(h, b1); set_cy(acc() < v); branch(h, acc() != v, rel2, op); break; }
+    case 0xB6: case 0xB7: { const uint8_t v = rd_iram<O>(RI); set_cy(v < b1); branch(h, v != b1, rel2, op); break; }
     case 0xB8: case 0xB9: case 0xBA: case 0xBB: case 0xBC: case 0xBD: case 0xBE: case 0xBF: {
         const uint8_t v = RD_RN;
         set_cy(v < b1);
-        branch(v != b1, rel2);
+        branch(h, v != b1, rel2, op);
         break;
     }
     // --- 0xC0-0xCF
     case 0xC0: {  // PUSH: SP is incremented first, then the operand read (PUSH SP pushes SP + 1)
-        if constexpr (O) if (sfr_[0x01] == 0xFF) [[unlikely]] report_wrap();
-        const uint8_t sp = ++sfr_[0x01];
-        const uint8_t v = rd_direct<O>(b1);
+        if constexpr (O) if (regs()[0x01] == 0xFF) [[unlikely]] report_wrap();
+        const uint8_t sp = ++regs()[0x01];
+        const uint8_t v = rd_direct<O>(h, b1);
         wr_iram<O>(sp, v);
         break;
     }
-    case 0xC2: wr_bit<O>(b1, false); break;
+    case 0xC2: wr_bit<O>(h, b1, false); break;
     case 0xC3: set_cy(false); break;
     case 0xC4: acc() = static_cast<uint8_t>(acc() << 4 | acc() >> 4); break;
-    case 0xC5: { const uint8_t v = rd_direct<O>(b1); wr_direct<O>(b1, acc()); acc() = v; break; }
+    case 0xC5: { const uint8_t v = rd_direct<O>(h, b1); wr_direct<O>(h, b1, acc()); acc() = v; break; }
     case 0xC6: case 0xC7: { const uint8_t at = RI; const uint8_t v = rd_iram<O>(at); wr_iram<O>(at, acc()); acc() = v; break; }
     case 0xC8: case 0xC9: case 0xCA: case 0xCB: case 0xCC: case 0xCD: case 0xCE: case 0xCF: {
         const uint8_t v = RD_RN;
@@ -700,8 +712,8 @@ void Cpu::execute() {
         break;
     }
     // --- 0xD0-0xDF
-    case 0xD0: { const uint8_t v = pop<O>(); wr_direct<O>(b1, v); break; }
-    case 0xD2: wr_bit<O>(b1, true); break;
+    case 0xD0: { const uint8_t v = pop<O>(); wr_direct<O>(h, b1, v); break; }
+    case 0xD2: wr_bit<O>(h, b1, true); break;
     case 0xD3: set_cy(true); break;
     case 0xD4: {  // DA A
         unsigned v = acc();
@@ -721,9 +733,9 @@ void Cpu::execute() {
         break;
     }
     case 0xD5: {  // DJNZ direct,rel
-        const uint8_t v = static_cast<uint8_t>(rd_direct_rmw<O>(b1) - 1);
-        wr_direct<O>(b1, v);
-        branch(v != 0, rel2);
+        const uint8_t v = static_cast<uint8_t>(rd_direct_rmw<O>(h, b1) - 1);
+        wr_direct<O>(h, b1, v);
+        branch(h, v != 0, rel2, op);
         break;
     }
     case 0xD6: case 0xD7: {  // XCHD A,@Ri
@@ -737,25 +749,29 @@ void Cpu::execute() {
     case 0xD8: case 0xD9: case 0xDA: case 0xDB: case 0xDC: case 0xDD: case 0xDE: case 0xDF: {
         const uint8_t v = static_cast<uint8_t>(RD_RN - 1);
         WR_RN(v);
-        branch(v != 0, rel1);
+        branch(h, v != 0, rel1, op);
         break;
     }
     // --- 0xE0-0xEF
     case 0xE0: acc() = movx_read<O>(dptr()); break;
     case 0xE2: case 0xE3: acc() = movx_read<O>(ri_xaddr<O>(op & 1)); break;
     case 0xE4: acc() = 0; break;
-    case 0xE5: acc() = rd_direct<O>(b1); break;
+    case 0xE5: acc() = rd_direct<O>(h, b1); break;
     case 0xE6: case 0xE7: acc() = rd_iram<O>(RI); break;
     case 0xE8: case 0xE9: case 0xEA: case 0xEB: case 0xEC: case 0xED: case 0xEE: case 0xEF: acc() = RD_RN; break;
     // --- 0xF0-0xFF
-    case 0xF0: movx_write<O>(dptr(), acc()); break;
-    case 0xF2: case 0xF3: movx_write<O>(ri_xaddr<O>(op & 1), acc()); break;
+    case 0xF0: movx_write<O>(h, dptr(), acc()); break;
+    case 0xF2: case 0xF3: movx_write<O>(h, ri_xaddr<O>(op & 1), acc()); break;
     case 0xF4: acc() = static_cast<uint8_t>(~acc()); break;
-    case 0xF5: wr_direct<O>(b1, acc()); break;
+    case 0xF5: wr_direct<O>(h, b1, acc()); break;
     case 0xF6: case 0xF7: wr_iram<O>(RI, acc()); break;
     case 0xF8: case 0xF9: case 0xFA: case 0xFB: case 0xFC: case 0xFD: case 0xFE: case 0xFF: WR_RN(acc()); break;
     }
 #undef RN_ADDR
+#undef b1
+#undef b2
+#undef rel1
+#undef rel2
 #undef RD_RN
 #undef WR_RN
 #undef RI

@@ -9,6 +9,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "core/cycles.h"
@@ -192,14 +193,14 @@ public:
     // Registers.
     uint16_t pc() const { return pc_; }
     void set_pc(uint16_t pc) { pc_ = pc; }
-    uint8_t a() const { return sfr_[0x60]; }
-    uint8_t b() const { return sfr_[0x70]; }
-    uint8_t sp() const { return sfr_[0x01]; }
+    uint8_t a() const { return regs()[0x60]; }
+    uint8_t b() const { return regs()[0x70]; }
+    uint8_t sp() const { return regs()[0x01]; }
     uint8_t psw() const;  // with P computed from A
-    uint16_t dptr() const { return static_cast<uint16_t>(sfr_[0x03] << 8 | sfr_[0x02]); }
-    uint8_t r(unsigned n) const { return iram_[(sfr_[0x50] & 0x18) + n]; }
-    void set_a(uint8_t v) { sfr_[0x60] = v; }
-    void set_psw(uint8_t v) { sfr_[0x50] = v; }
+    uint16_t dptr() const { return static_cast<uint16_t>(regs()[0x03] << 8 | regs()[0x02]); }
+    uint8_t r(unsigned n) const { return iram_[(regs()[0x50] & 0x18) + n]; }
+    void set_a(uint8_t v) { regs()[0x60] = v; }
+    void set_psw(uint8_t v) { regs()[0x50] = v; }
 
     // Time.
     Cycles now() const { return now_; }
@@ -252,17 +253,52 @@ public:
     uint8_t pcon_mode() const { return pcon_mode_; }
 
     // Direct-address access as an instruction would do it (for tools and tests).
-    uint8_t read_direct(uint8_t addr) { return rd_direct<false>(addr); }
-    void write_direct(uint8_t addr, uint8_t v) { wr_direct<false>(addr, v); }
+    uint8_t read_direct(uint8_t addr) {
+        Hot h = hot();
+        return rd_direct<false>(h, addr);
+    }
+    void write_direct(uint8_t addr, uint8_t v) {
+        Hot h = hot();
+        wr_direct<false>(h, addr, v);
+    }
 
     // SfrDevice: the core's own SFRs with behaviour (PSW, PCON, RSTSRC, FLSCL).
     uint8_t sfr_read(uint8_t addr, bool rmw) override;
     void sfr_write(uint8_t addr, uint8_t value) override;
 
 private:
+    // The run loop keeps the hot state (PC, time, instruction count) in locals: stores
+    // through uint8_t pointers (IRAM, SFRs, XRAM) may alias any member, so members would
+    // be reloaded after every byte store. The members are written back (sync_out) before
+    // every out-of-line call that may look at them (devices, observers, the scheduler) and
+    // read again (sync_in) after it, which may have changed them (reset, stall).
+    struct Hot {
+        uint16_t pc;
+        uint64_t now;
+        uint64_t count;
+    };
+    Hot hot() const { return {pc_, now_.n, instructions_}; }
+    void sync_out(const Hot& h) { pc_ = h.pc; now_.n = h.now; instructions_ = h.count; }
+    void sync_in(Hot& h) const { h = hot(); }
+    template <class F> [[gnu::always_inline]] decltype(auto) outline(Hot& h, F&& f) {
+        sync_out(h);
+        if constexpr (std::is_void_v<decltype(f())>) {
+            f();
+            sync_in(h);
+        } else {
+            auto v = f();
+            sync_in(h);
+            return v;
+        }
+    }
+    // A, B, PSW, SP, DPTR live in the SFR backing store (a member array: addressed
+    // relative to `this`, no pointer to reload).
+    uint8_t* regs() { return bus_.storage(); }
+    const uint8_t* regs() const { return bus_.storage(); }
+
     template <bool Observed> StopReason loop(const Limits& limits);
-    template <bool Observed> [[gnu::always_inline]] inline void execute();
-    template <bool Observed> [[gnu::always_inline]] inline void observed_step();
+    template <bool Observed> [[gnu::always_inline]] inline void execute(Hot& h, const uint8_t* code);
+    template <bool Observed> [[gnu::always_inline]] inline void observed_step(Hot& h, const uint8_t* code);
     bool service(const Limits& limits);
     void after_observed(uint8_t op, uint16_t pc, uint8_t sp_before, size_t resets_before);
     void update_stack_window();
@@ -286,41 +322,62 @@ private:
     template <bool O> uint8_t rd_iram(uint8_t addr) { note_iram<O>(false, addr); return iram_[addr]; }
     template <bool O> void wr_iram(uint8_t addr, uint8_t v) { note_iram<O>(true, addr); iram_[addr] = v; }
     uint8_t fetch8(uint16_t at) const { return code_[at]; }
-    uint8_t rn_addr(unsigned n) const { return static_cast<uint8_t>((sfr_[0x50] & 0x18) + n); }
-    template <bool O> uint8_t rd_direct(uint8_t addr) { return addr < 0x80 ? rd_iram<O>(addr) : bus_.read(addr, false); }
-    template <bool O> uint8_t rd_direct_rmw(uint8_t addr) { return addr < 0x80 ? rd_iram<O>(addr) : bus_.read(addr, true); }
-    template <bool O> void wr_direct(uint8_t addr, uint8_t v) {
+    uint8_t rn_addr(unsigned n) const { return static_cast<uint8_t>((regs()[0x50] & 0x18) + n); }
+    // The SFR fast path: plain registers inline, the owning device (or the unclaimed
+    // record, or a watched register's callback) out of line with the hot state synced.
+    [[gnu::always_inline]] uint8_t rd_sfr(Hot& h, uint8_t addr, bool rmw) {
+        if (bus_.plain_read(addr)) [[likely]] return bus_.reg(addr);
+        return outline(h, [&] { return bus_.slow_read(addr, rmw); });
+    }
+    [[gnu::always_inline]] void wr_sfr(Hot& h, uint8_t addr, uint8_t v) {
+        if (bus_.plain_write(addr)) [[likely]] {
+            bus_.reg(addr) = v;
+            return;
+        }
+        outline(h, [&] { bus_.slow_write(addr, v); });
+    }
+    template <bool O> uint8_t rd_direct(Hot& h, uint8_t addr) { return addr < 0x80 ? rd_iram<O>(addr) : rd_sfr(h, addr, false); }
+    template <bool O> uint8_t rd_direct_rmw(Hot& h, uint8_t addr) { return addr < 0x80 ? rd_iram<O>(addr) : rd_sfr(h, addr, true); }
+    template <bool O> void wr_direct(Hot& h, uint8_t addr, uint8_t v) {
         if (addr < 0x80) {
             wr_iram<O>(addr, v);
         } else {
             if constexpr (O) sp_loaded_ |= addr == sfr::SP;
-            bus_.write(addr, v);
+            wr_sfr(h, addr, v);
         }
     }
-    template <bool O> bool rd_bit(uint8_t bit, bool rmw);
-    template <bool O> void wr_bit(uint8_t bit, bool v);
-    uint8_t& acc() { return sfr_[0x60]; }
-    uint8_t& pswr() { return sfr_[0x50]; }
-    void set_cy(bool c) { sfr_[0x50] = static_cast<uint8_t>((sfr_[0x50] & 0x7F) | (c << 7)); }
-    bool cy() const { return sfr_[0x50] & 0x80; }
+    template <bool O> [[gnu::always_inline]] bool rd_bit(Hot& h, uint8_t bit, bool rmw);
+    template <bool O> [[gnu::always_inline]] void wr_bit(Hot& h, uint8_t bit, bool v);
+    uint8_t& acc() { return regs()[0x60]; }
+    uint8_t& pswr() { return regs()[0x50]; }
+    void set_cy(bool c) { regs()[0x50] = static_cast<uint8_t>((regs()[0x50] & 0x7F) | (c << 7)); }
+    bool cy() const { return regs()[0x50] & 0x80; }
     template <bool O> void push(uint8_t v) {
-        if constexpr (O) if (sfr_[0x01] == 0xFF) [[unlikely]] report_wrap();
-        wr_iram<O>(++sfr_[0x01], v);
+        if constexpr (O) if (regs()[0x01] == 0xFF) [[unlikely]] report_wrap();
+        wr_iram<O>(++regs()[0x01], v);
     }
-    template <bool O> uint8_t pop() { return rd_iram<O>(sfr_[0x01]--); }
-    template <bool O> uint8_t movx_read(uint16_t addr);
-    template <bool O> void movx_write(uint16_t addr, uint8_t v);
-    template <bool O> uint16_t ri_xaddr(unsigned i);
-    void add(uint8_t v, bool carry_in);
-    void subb(uint8_t v);
-    void jump(uint16_t target, uint16_t self);
-    void branch(bool taken, uint16_t target);
+    template <bool O> uint8_t pop() { return rd_iram<O>(regs()[0x01]--); }
+    template <bool O> [[gnu::always_inline]] uint8_t movx_read(uint16_t addr);
+    template <bool O> [[gnu::always_inline]] void movx_write(Hot& h, uint16_t addr, uint8_t v);
+    template <bool O> [[gnu::always_inline]] uint16_t ri_xaddr(unsigned i);
+    [[gnu::always_inline]] void add(uint8_t v, bool carry_in);
+    [[gnu::always_inline]] void subb(uint8_t v);
+    void jump(Hot& h, uint16_t target, uint16_t self) {
+        h.pc = target;
+        h.now += flow_penalty_;
+        if (target == self && stop_on_self_jump_) [[unlikely]] request_stop(StopReason::SelfJump);
+    }
+    void branch(Hot& h, bool taken, uint16_t target, uint8_t op) {
+        if (taken) {
+            h.pc = target;
+            h.now += taken_extra_[op] + flow_penalty_;
+        }
+    }
     void charge(uint32_t c) { now_.n += c; }
 
     const DeviceConfig& dev_;
     CpuOptions opt_;
     SfrBus bus_;
-    uint8_t* sfr_;  // == bus_.storage(): A, B, PSW, SP, DPTR live in the SFR backing store
     Scheduler sched_;
     Cycles now_{0};
     std::unique_ptr<InterruptController> irq_;

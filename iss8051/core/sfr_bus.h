@@ -58,10 +58,17 @@ public:
         slow_write(addr, value);
     }
 
+    // The fast path's tests (the core inlines them): a read or write that is plain storage.
+    bool plain_read(uint8_t addr) const { return kind_[addr & 0x7F] == Kind::Plain; }
+    bool plain_write(uint8_t addr) const { return fast_write_[addr & 0x7F]; }
+    uint8_t slow_read(uint8_t addr, bool rmw);
+    void slow_write(uint8_t addr, uint8_t value);
+
     // Backing store, for owners and for the core's own registers.
     uint8_t& reg(uint8_t addr) { return reg_[addr & 0x7F]; }
     uint8_t reg(uint8_t addr) const { return reg_[addr & 0x7F]; }
     uint8_t* storage() { return reg_.data(); }
+    const uint8_t* storage() const { return reg_.data(); }
 
     // The PC of the instruction being executed, for access records.
     void set_pc_source(const uint16_t* pc) { pc_ = pc; }
@@ -76,8 +83,6 @@ private:
         dev_[i] = dev;
         fast_write_[i] = k == Kind::Plain && !watched_[i];
     }
-    uint8_t slow_read(uint8_t addr, bool rmw);
-    void slow_write(uint8_t addr, uint8_t value);
     void record(uint8_t addr, bool write);
 
     std::array<uint8_t, 128> reg_{};
