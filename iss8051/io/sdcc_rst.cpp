@@ -17,6 +17,24 @@ std::string asm_source_name(const fs::path& rst) {
     return rst.stem().string() + ".asm";
 }
 
+namespace {
+
+// What the expressions of parse_rst need at the start of a line: `^\s*\.` (directives),
+// `^;` (comments), `^\s*C` (C$ line records), `^[A-Za-z_.]` (labels).
+struct Lead {
+    bool dot, semi, c, label;
+};
+
+Lead lead_of(std::string_view s) {
+    const size_t nb = s.find_first_not_of(" \t\n\v\f\r");
+    const char first = nb == std::string_view::npos ? '\0' : s[nb];
+    const char s0 = s.empty() ? '\0' : s[0];
+    const bool alpha = (s0 >= 'A' && s0 <= 'Z') || (s0 >= 'a' && s0 <= 'z');
+    return {first == '.', s0 == ';', first == 'C', alpha || s0 == '_' || s0 == '.'};
+}
+
+}  // namespace
+
 void parse_rst(const std::string& text, const std::string& file, Raw& raw) {
     static const std::regex label_re(R"(^([A-Za-z_.][A-Za-z0-9_.$]*)\s*(::?))");
     static const std::regex area_re(R"(^\s*\.area\s+([A-Za-z_.$][A-Za-z0-9_.$]*)\s*(?:\(([^)]*)\))?)", std::regex::icase);
@@ -54,25 +72,28 @@ void parse_rst(const std::string& text, const std::string& file, Raw& raw) {
             if (!loc || loc_s.size() != kRstLocLen) fail(file, ln, fmt::format("bad location '{}'", loc_s));
         }
         const std::string source = l.substr(kRstSourceCol);
+        // std::regex is slow (it dominated start-up with symbols): each expression runs
+        // only where the line's first characters allow it to match at all.
+        const Lead lead = lead_of(source);
         std::smatch m;
-        if (std::regex_search(source, m, module_re)) {
+        if (lead.dot && std::regex_search(source, m, module_re)) {
             module = m[1].str();
             raw.add_module(module);
-        } else if (std::regex_search(source, m, area_re)) {
+        } else if (lead.dot && std::regex_search(source, m, area_re)) {
             area = m[1].str();
             if (m[2].matched) attrs.emplace(area, m[2].str());
             space = area_space(area, attrs.count(area) ? attrs[area] : std::string("REL"));
             last_label = kNoLabel;
-        } else if (std::regex_search(source, m, func_re)) {
+        } else if (lead.semi && std::regex_search(source, m, func_re)) {
             pending_function = m[1].str();
-        } else if (std::regex_search(source, m, cline_re)) {
+        } else if (lead.c && std::regex_search(source, m, cline_re)) {
             if (auto d = parse_debug_name(m[1].str()); d && d->kind == DebugName::CLine)
                 pending_c.push_back(SourceLine{d->file, d->line, 0, true});
-        } else if (std::regex_search(source, m, ccomment_re)) {
+        } else if (lead.semi && std::regex_search(source, m, ccomment_re)) {
             const auto cl = parse_uint(m[2].str(), 10);
             if (!cl) fail(file, ln, fmt::format("bad C line number '{}'", m[2].str()));
             pending_c.push_back(SourceLine{m[1].str(), *cl, 0, true});
-        } else if (std::regex_search(source, m, label_re) && loc) {
+        } else if (lead.label && std::regex_search(source, m, label_re) && loc) {
             const std::string name = m[1].str();
             Raw::Sym s;
             s.name = name;
@@ -86,7 +107,7 @@ void parse_rst(const std::string& text, const std::string& file, Raw& raw) {
             if (s.function_hint) pending_function.clear();
             raw.syms.push_back(std::move(s));
             last_label = raw.syms.size() - 1;
-        } else if (std::regex_search(source, m, ds_re) && loc && last_label != kNoLabel &&
+        } else if (lead.dot && std::regex_search(source, m, ds_re) && loc && last_label != kNoLabel &&
                    raw.syms[last_label].value == *loc && raw.syms[last_label].space != Space::Code) {
             if (auto n = parse_uint(m[1].str(), starts_with(m[1].str(), "0x") ? 16 : 10)) raw.syms[last_label].ds_size = *n;
             last_label = kNoLabel;
@@ -111,7 +132,7 @@ void parse_rst(const std::string& text, const std::string& file, Raw& raw) {
     static const std::regex globl_re(R"(^\s*\.globl\s+(\S+))", std::regex::icase);
     std::set<std::string> globls;
     for (const std::string& l : lines)
-        if (l.size() > kRstSourceCol) {
+        if (l.size() > kRstSourceCol && lead_of(std::string_view(l).substr(kRstSourceCol)).dot) {
             std::smatch m;
             const std::string source = l.substr(kRstSourceCol);
             if (std::regex_search(source, m, globl_re)) globls.insert(m[1].str());
