@@ -225,17 +225,27 @@ def run_firmware(args, profile, tmpdir):
             "warnings": []}
 
 
-def run_startup(args):
-    cmd = [args.iss, "run", args.startup, "--stop-on-self-jump", "--quiet", "--no-symbols"]
+def time_process(cmd, runs, what):
     best = None
-    for _ in range(args.startup_runs):
+    for _ in range(runs):
         t0 = time.perf_counter()
         p = subprocess.run(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         wall = time.perf_counter() - t0
         if p.returncode != 0:
-            raise BenchError("iss8051 (start-up): exit status %d\n%s" % (p.returncode, p.stderr.decode("latin-1")))
+            raise BenchError("%s: exit status %d\n%s" % (what, p.returncode, p.stderr.decode("latin-1")))
         best = wall if best is None else min(best, wall)
     return best
+
+
+def run_startup(args):
+    """Best wall time of a one-instruction run, and of an empty process (`true`) in the
+    same run: the difference is iss8051's own start-up (process creation, which this
+    machine's load makes slow, is in both)."""
+    cmd = [args.iss, "run", args.startup, "--stop-on-self-jump", "--quiet", "--no-symbols"]
+    run = time_process(cmd, args.startup_runs, "iss8051 (start-up)")
+    true = shutil.which("true")
+    empty = time_process([true], args.startup_runs, "true") if true else None
+    return run, empty
 
 
 # ------------------------------------------------------------------ main ---
@@ -351,9 +361,14 @@ def main(argv=None):
         print("firmware: --profile runs at %.1f%% of the unprofiled speed (%.2f vs %.2f M instr/s); "
               "800 frames: %.2f s process wall unprofiled" % (100.0 * prof["mips"] / plain["mips"], prof["mips"],
                                                                 plain["mips"], plain["wall_seconds"]))
+    empty = None
     if startup is not None:
+        startup, empty = startup
         print("start-up: %.2f ms from process start to exit after one instruction (%s, no symbols; best of %d)"
               % (startup * 1e3, os.path.basename(args.startup), args.startup_runs))
+        if empty is not None:
+            print("start-up: an empty process (true) takes %.2f ms in the same run: %.2f ms are iss8051's own"
+                  % (empty * 1e3, (startup - empty) * 1e3))
 
     status = 0
     s51_r = next((r for n, r in results if n.startswith("s51")), None)
@@ -417,6 +432,7 @@ def main(argv=None):
             "repeat": args.repeat,
             "results": [dict(name=n, **{k: v for k, v in r.items()}) for n, r in results + fw],
             "startup_seconds": startup,
+            "empty_process_seconds": empty,
             "host_check": host_out,
             "ok": status == 0,
         }
