@@ -6,6 +6,7 @@
 
 #include "f41x/adc0.h"
 #include "f41x/clocks.h"
+#include "f41x/comparators.h"
 #include "f41x/crc0.h"
 #include "f41x/flash.h"
 #include "f41x/machine.h"
@@ -36,7 +37,7 @@ constexpr std::array kBlocks = {
     BlockEntry{"uart0", build<Uart0>},     BlockEntry{"pca0", build<Pca0>},
     BlockEntry{"adc0", build<Adc0>},       BlockEntry{"crc0", build<Crc0>},
     BlockEntry{"flash", build<Flash>},     BlockEntry{"spi0", build<Spi0>},
-    BlockEntry{"smbus0", build<Smbus0>},
+    BlockEntry{"smbus0", build<Smbus0>},   BlockEntry{"comparators", build<Comparators>},
 };
 
 constexpr auto kNames = [] {

@@ -214,8 +214,8 @@ TEST_F(Runner, SoftwareResetThroughRstsrc) {
 }
 
 TEST_F(Runner, ReservedAndUnclaimedSfrAccessesAreReportedWithThePc) {
-    // NOP; MOV 0xA7,#1 (reserved); MOV A,0xE5 (reserved); MOV CPT0CN,#0 (the comparators are not modelled).
-    const auto r = run({0x00, 0x75, 0xA7, 0x01, 0xE5, 0xE5, 0x75, 0x9B, 0x00, 0x80, 0xFE},
+    // NOP; MOV 0xA7,#1 (reserved); MOV A,0xE5 (reserved); MOV REG0CN,#0x10 (the regulator is not modelled).
+    const auto r = run({0x00, 0x75, 0xA7, 0x01, 0xE5, 0xE5, 0x75, 0xC9, 0x10, 0x80, 0xFE},
                        [] { RunConfig c; c.run.limits.stop_on_self_jump = true; return c; }());
     const auto& w = r.report["warnings"];
     ASSERT_GE(w.size(), 3u);
@@ -226,7 +226,7 @@ TEST_F(Runner, ReservedAndUnclaimedSfrAccessesAreReportedWithThePc) {
     EXPECT_EQ(w[1]["access"], "read");
     EXPECT_EQ(w[1]["first_pc"], 4);
     EXPECT_EQ(w[2]["kind"], "unclaimed_sfr");
-    EXPECT_NE(w[2]["message"].get<std::string>().find("CPT0CN (0x9B)"), std::string::npos);
+    EXPECT_NE(w[2]["message"].get<std::string>().find("REG0CN (0xC9)"), std::string::npos);
 }
 
 TEST_F(Runner, IdleWithNothingToWakeIsHalted) {
