@@ -50,6 +50,7 @@ constexpr uint8_t HYS_MASK = 0x03, HYS_BITS = 0x0F;
 constexpr uint8_t CPRIE = 0x20, CPFIE = 0x10, CPMD_MASK = 0x03, MD_WRITABLE = CPRIE | CPFIE | CPMD_MASK;
 // CPTnMX (SFR Def 9.2 / 9.5): CMXnN bits 7-4, CMXnP bits 3-0; codes 12-15 reserved.
 constexpr unsigned kMuxCodes = 12;
+constexpr uint8_t kPconStop = 2;  // Cpu::pcon_mode()
 
 constexpr XbarSignal kSync[2] = {XbarSignal::Cp0, XbarSignal::Cp1};
 constexpr XbarSignal kAsync[2] = {XbarSignal::Cp0a, XbarSignal::Cp1a};
@@ -261,6 +262,13 @@ void Comparators::catch_up(Cycles t) {
 void Comparators::reschedule() {
     if (reset_due_) {
         schedule(now());
+        return;
+    }
+    // In STOP only a reset ends the mode: without CP0 as a reset source nothing of ours
+    // can matter before then, and catch_up() replays the samples should anything read
+    // the registers (so the core can see that nothing will ever wake it).
+    if (cpu_.pcon_mode() == kPconStop && !(enabled(0) && c0_reset_enabled())) {
+        cancel();
         return;
     }
     Cycles next = kNever;

@@ -426,3 +426,38 @@ TEST(Comparators, DisableDropsTheOutputWithoutAFlag) {
 
 }  // namespace
 }  // namespace iss::test
+
+namespace iss::test {
+namespace {
+
+// STOP (PCON.1): only a reset ends it. CP0 keeps comparing (it is analog, DS p.84), so
+// with C0RSEF its falling output resets the part; without, nothing can wake the core.
+TEST(Comparators, InStopOnlyTheComparator0ResetCanWakeThePart) {
+    for (bool c0rsef : {true, false}) {
+        Program p;
+        std::string wait;
+        for (int i = 0; i < 60; ++i) wait += "nop\n ";
+        p.start = "mov 0x9B,#0x80\n " + wait + (c0rsef ? "mov 0xEF,#0x22\n " : "") + "orl 0x87,#0x02";
+        Bench probe{p};
+        const uint64_t base = probe.run_to_start().n + kPowerUp;
+        Bench t{p};
+        t.board.set(0, 0, 0, 1.2);
+        t.board.set(0, 1, 0, 1.0);
+        t.board.set(0, 0, base + 1000, 0.8);  // mode 2 (reset): sampled every 9 cycles from base
+        t.run_to_start();
+        const StopReason r = t.b.run_to_self_jump(100'000);
+        if (c0rsef) {
+            EXPECT_EQ(r, StopReason::SelfJump);
+            ASSERT_EQ(t.cpu().resets().size(), 1u);
+            // Samples at base + 9k: base + 1008 sees the drop, the output falls 18 later.
+            EXPECT_EQ(t.cpu().resets()[0].at, Cycles{base + 1008 + 18});
+            EXPECT_EQ(t.cpu().iram()[0x30], 0x20);
+        } else {
+            EXPECT_EQ(r, StopReason::Halted);
+            EXPECT_TRUE(t.cpu().resets().empty());
+        }
+    }
+}
+
+}  // namespace
+}  // namespace iss::test
