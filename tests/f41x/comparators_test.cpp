@@ -461,3 +461,60 @@ TEST(Comparators, InStopOnlyTheComparator0ResetCanWakeThePart) {
 
 }  // namespace
 }  // namespace iss::test
+
+namespace iss::test {
+namespace {
+
+// End to end with SDCC: a C program sets up CP0 as the datasheet asks (enable, wait the
+// power-up time, clear the flags, then enable the falling-edge interrupt) and counts
+// falling edges of a square wave on P0.0 in the ISR until it has seen five.
+TEST(Comparators, SdccProgramCountsFallingEdgesInTheInterrupt) {
+    const Image img = compile_c(R"(
+        #include <stdint.h>
+        __sfr __at(0xD9) PCA0MD;
+        __sfr __at(0xB2) OSCICN;
+        __sfr __at(0xF1) P0MDIN;
+        __sfr __at(0x9B) CPT0CN;
+        __sfr __at(0x9D) CPT0MD;
+        __sfr __at(0x9F) CPT0MX;
+        __sfr __at(0xE6) EIE1;
+        __sbit __at(0xAF) EA;
+        __data __at(0x40) volatile uint8_t falls;
+        __data __at(0x41) volatile uint8_t other;
+        unsigned char _sdcc_external_startup(void) { PCA0MD &= ~0x40; return 0; }
+        void cp0_isr(void) __interrupt(12) {
+            if (CPT0CN & 0x10) falls++;
+            else other++;                /* entered without a falling edge */
+            CPT0CN &= ~0x30;
+        }
+        void main(void) {
+            volatile uint8_t i;
+            OSCICN = 0x87;
+            P0MDIN = 0xFC;
+            CPT0MX = 0x00;
+            CPT0MD = 0x00;
+            CPT0CN = 0x80;
+            for (i = 0; i < 20; i++) ;   /* > 2.3 us */
+            CPT0CN = 0x80;               /* clear the power-up flags */
+            CPT0MD = 0x10;               /* CP0FIE */
+            EIE1 |= 0x20;
+            EA = 1;
+            while (falls < 5) ;
+            for (;;) ;
+        }
+    )");
+    TestBoard board;
+    board.set(0, 1, 0, 1.0);
+    for (uint64_t k = 0; k < 40; ++k) board.set(0, 0, 5000 + 2000 * k, k % 2 ? 0.8 : 1.2);
+    MachineBench b(img);
+    b.m.set_board(&board);
+    ASSERT_EQ(b.run_to_self_jump(200'000), StopReason::SelfJump);
+    EXPECT_EQ(b.m.cpu().iram()[0x40], 5);
+    EXPECT_EQ(b.m.cpu().iram()[0x41], 0) << "every interrupt had a falling edge: RIE = 0 and the power-up flags were cleared";
+    const auto rep = b.m.find<Comparators>()->report()["cp0"];
+    EXPECT_EQ(rep["falling_edges"], 5);
+    EXPECT_TRUE(b.m.warnings().empty()) << b.m.warnings().dump();
+}
+
+}  // namespace
+}  // namespace iss::test
