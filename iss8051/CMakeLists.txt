@@ -18,7 +18,7 @@ add_library(iss8051_audit STATIC
 target_link_libraries(iss8051_audit PUBLIC iss8051_io nlohmann_json::nlohmann_json fmt::fmt)
 
 add_library(iss8051_app STATIC
-  app/campaign.cpp app/ci_outputs.cpp app/cmd_batch.cpp app/cmd_debug.cpp app/cmd_disasm.cpp app/cmd_frames.cpp
+  app/campaign.cpp app/ci_outputs.cpp app/cmd_batch.cpp app/cmd_debug.cpp app/debug_monitor.cpp app/debug_session.cpp app/sdcdb_server.cpp app/cmd_disasm.cpp app/cmd_frames.cpp
   app/cmd_run.cpp app/cmd_s51.cpp app/compare.cpp app/guarded.cpp app/inject.cpp app/junit.cpp app/plot.cpp
   app/progress.cpp
   app/report.cpp app/run_audits.cpp app/runner.cpp)

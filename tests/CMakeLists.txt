@@ -89,6 +89,11 @@ if(ISS8051_BUILD_FIRMWARE)
            COMMAND ${Python3_EXECUTABLE} ${_stray} --glint 0.5 --seed 1 --min-valid-stray 0.5 --max-wrong-stray 0)
   add_test(NAME ss411_stray_albedo
            COMMAND ${Python3_EXECUTABLE} ${_stray} --albedo 0.3 --seed 1 --min-valid-all 1.0 --max-error-all 1.0)
+  # sdcdb on the five-module firmware on the board (port 9756: one at a time).
+  add_test(NAME sdcdb_firmware
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/app/sdcdb_firmware_test.py $<TARGET_FILE:iss8051>
+                   ${PROJECT_SOURCE_DIR} ${SS411_ASM_IHX} ${PROJECT_BINARY_DIR}/firmware/obj)
+  set_tests_properties(sdcdb_firmware PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 200)
 
   # CI outputs on the firmware: JUnit (valid XML, one case per limit and sun vector),
   # coverage of every source; campaigns: batch --jobs 2 and 3 shards merge identically.
