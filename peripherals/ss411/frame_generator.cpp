@@ -24,7 +24,7 @@ using optics::Vec3;
 enum Stream : uint64_t { kStreamDirections = 1, kStreamUnit = 2, kStreamStray = 3, kStreamNoise = 4, kStreamOverlap = 5, kStreamRig = 6 };
 
 constexpr unsigned kMaxGrid = 1000;
-constexpr unsigned kMaxFrames = 1'000'000;
+constexpr size_t kMaxFrames = kMaxFileFrames;  // what a frame file may hold (frames.h), so the reader takes it
 constexpr double kMaxFovDeg = 89.9;
 constexpr unsigned kPlacementTries = 100'000;  // per overlap frame
 constexpr double kGlintMinSeparationDeg = 2.0;
@@ -100,7 +100,8 @@ FrameSet generate_frames(const GenerateOptions& opt) {
     check(!rig_mode || !(opt.grid || opt.random || opt.overlap), "--rig frames follow the joint sequence: no --grid, --random, --overlap");
     check(opt.fov_deg > 0 && opt.fov_deg <= kMaxFovDeg, fmt::format("--fov must be in (0, {}] degrees", kMaxFovDeg));
     check(opt.grid <= kMaxGrid, fmt::format("--grid must be at most {}", kMaxGrid));
-    check(opt.random <= kMaxFrames && opt.overlap <= kMaxFrames, fmt::format("at most {} frames of each kind", kMaxFrames));
+    check(size_t{opt.random} + opt.overlap <= kMaxFrames,
+          fmt::format("--random and --overlap: at most {} frames in one file (the frame file limit)", kMaxFrames));
     check(opt.albedo >= 0 && opt.albedo <= 10, "--albedo must be in [0, 10]");
     check(opt.earth_radius_deg > 0 && opt.earth_radius_deg < 90, "--earth-radius must be in (0, 90) degrees");
     check(opt.glint >= 0 && opt.glint <= 10, "--glint must be in [0, 10]");
@@ -156,6 +157,7 @@ FrameSet generate_frames(const GenerateOptions& opt) {
         }
     }
     check(!dirs.empty(), "the grid has no point inside the field");
+    check(dirs.size() <= kMaxFrames, fmt::format("{} frames asked for: a frame file holds at most {} (split the set)", dirs.size(), kMaxFrames));
 
     FrameSet set;
     set.set_meta("generator", generator_command(opt));

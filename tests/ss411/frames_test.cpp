@@ -406,5 +406,27 @@ TEST(RegressionSet, RegeneratesFromItsHeader) {
     }
 }
 
+// The generator writes only what the reader takes (kMaxFileFrames per file): a larger set
+// is refused before any frame is made, naming the limit.
+TEST(FrameGenerator, RefusesMoreFramesThanAFileHolds) {
+    GenerateOptions g;
+    g.random = static_cast<unsigned>(kMaxFileFrames) + 1;
+    try {
+        generate_frames(g);
+        FAIL() << "accepted " << g.random << " frames";
+    } catch (const std::invalid_argument& e) {
+        EXPECT_EQ(std::string(e.what()), "--random and --overlap: at most 20000 frames in one file (the frame file limit)");
+    }
+    g.random = 0;
+    g.grid = 1000;  // 1000 x 1000 grid points: about 785,000 inside the field
+    g.fov_deg = 89.9;
+    try {
+        generate_frames(g);
+        FAIL() << "accepted the 1000 x 1000 grid";
+    } catch (const std::invalid_argument& e) {
+        EXPECT_NE(std::string(e.what()).find("a frame file holds at most 20000 (split the set)"), std::string::npos) << e.what();
+    }
+}
+
 }  // namespace
 }  // namespace iss::test
