@@ -89,6 +89,10 @@ if(ISS8051_BUILD_FIRMWARE)
            COMMAND ${Python3_EXECUTABLE} ${_stray} --glint 0.5 --seed 1 --min-valid-stray 0.5 --max-wrong-stray 0)
   add_test(NAME ss411_stray_albedo
            COMMAND ${Python3_EXECUTABLE} ${_stray} --albedo 0.3 --seed 1 --min-valid-all 1.0 --max-error-all 1.0)
+  # The host reference with no fix to compare: no error figures, not a mean of 0.
+  add_test(NAME ss411_ref_no_fix
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/firmware/ss411_ref_nofix_test.py $<TARGET_FILE:ss411_ref>
+                   ${PROJECT_SOURCE_DIR}/traces/regression_800.frames)
   # sdcdb on the five-module firmware on the board (port 9756: one at a time).
   add_test(NAME sdcdb_firmware
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/app/sdcdb_firmware_test.py $<TARGET_FILE:iss8051>

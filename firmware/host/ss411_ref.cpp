@@ -116,9 +116,12 @@ int main(int argc, char** argv) {
     fmt::print("ss411_ref ({}): {} images, {} fixes", precision, recs.size(), faults["ok"]);
     for (const auto& [k, n] : faults)
         if (k != "ok") fmt::print(", {} {}", n, k);
-    fmt::print("\nerror vs truth over {} fixes: mean {:.4f} deg, solid-angle weighted {:.4f}, rms {:.4f}, median {:.4f}, "
-               "95% {:.4f}, max {:.4f}\n",
-               st.count, st.mean_deg, st.weighted_mean_deg, st.rms_deg, st.median_deg, st.p95_deg, st.max_deg);
+    if (st.count == 0)  // no statistics of nothing: "mean 0" would read as a perfect sensor
+        fmt::print("\nerror vs truth: no fix with a truth to compare against\n");
+    else
+        fmt::print("\nerror vs truth over {} fixes: mean {:.4f} deg, solid-angle weighted {:.4f}, rms {:.4f}, median {:.4f}, "
+                   "95% {:.4f}, max {:.4f}\n",
+                   st.count, st.mean_deg, st.weighted_mean_deg, st.rms_deg, st.median_deg, st.p95_deg, st.max_deg);
     if (!json_path.empty()) {
         std::ofstream out(json_path);
         if (!out) {
@@ -127,14 +130,14 @@ int main(int argc, char** argv) {
         }
         out << nlohmann::json{{"precision", precision},
                               {"images", rows},
-                              {"stats",
-                               {{"count", st.count},
-                                {"mean_deg", st.mean_deg},
-                                {"weighted_mean_deg", st.weighted_mean_deg},
-                                {"rms_deg", st.rms_deg},
-                                {"median_deg", st.median_deg},
-                                {"p95_deg", st.p95_deg},
-                                {"max_deg", st.max_deg}}}}
+                              {"stats", st.count == 0 ? nlohmann::json{{"count", 0}}  // no figures of nothing
+                                                      : nlohmann::json{{"count", st.count},
+                                                                       {"mean_deg", st.mean_deg},
+                                                                       {"weighted_mean_deg", st.weighted_mean_deg},
+                                                                       {"rms_deg", st.rms_deg},
+                                                                       {"median_deg", st.median_deg},
+                                                                       {"p95_deg", st.p95_deg},
+                                                                       {"max_deg", st.max_deg}}}}
                    .dump(1)
             << "\n";
     }
