@@ -61,7 +61,7 @@ enum class StopReason : uint8_t {
 };
 const char* to_string(StopReason r);
 
-enum class ResetCause : uint8_t { PowerOn, Pin, Software, Watchdog, FlashError, MissingClock };
+enum class ResetCause : uint8_t { PowerOn, Pin, Software, Watchdog, FlashError, MissingClock, Comparator0 };
 const char* to_string(ResetCause c);
 
 struct ResetRecord {

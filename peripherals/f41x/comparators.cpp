@@ -55,11 +55,6 @@ constexpr uint8_t kPconStop = 2;  // Cpu::pcon_mode()
 constexpr XbarSignal kSync[2] = {XbarSignal::Cp0, XbarSignal::Cp1};
 constexpr XbarSignal kAsync[2] = {XbarSignal::Cp0a, XbarSignal::Cp1a};
 
-// The core has no comparator reset cause (iss8051/core/cpu.h, not this block's file):
-// the reset is taken as this cause and RSTSRC is read through this block, which shows
-// C0RSEF instead of the cause's flag.
-constexpr ResetCause kC0ResetCause = ResetCause::Pin;
-constexpr uint8_t kC0CauseFlag = rstsrc::PINRSF;
 
 Cycles at_least_one(Cycles c) { return c.n == 0 ? Cycles{1} : c; }
 }  // namespace
@@ -108,8 +103,6 @@ void Comparators::on_reset(ResetCause) {
         if (wave_id_[n] >= 0) wave_->change(wave_id_[n], 0, now());
     }
     reset_due_ = false;
-    c0_flag_ = c0_resetting_;
-    c0_resetting_ = false;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -281,10 +274,7 @@ void Comparators::on_event(Cycles t) {
     if (reset_due_) {
         reset_due_ = false;
         ++c0_resets_;
-        c0_resetting_ = true;
-        m_.warn("comparators", "comparator 0 reset (CP0 output low with RSTSRC.C0RSEF); the core records it as "
-                               "a 'pin' reset, RSTSRC reads C0RSEF");
-        cpu_.reset(kC0ResetCause);
+        cpu_.reset(ResetCause::Comparator0);  // RSTSRC then reads C0RSEF as the cause
         return;  // on_reset has cleared the block
     }
     reschedule();
@@ -295,10 +285,7 @@ void Comparators::on_event(Cycles t) {
 
 uint8_t Comparators::sfr_read(uint8_t addr, bool rmw) {
     if (addr == sfr::RSTSRC) {
-        const uint8_t v = static_cast<SfrDevice&>(cpu_).sfr_read(addr, rmw);
-        // After a comparator 0 reset the flags name it (DS p.133: C0RSEF reads 1).
-        if (!rmw && c0_flag_) return static_cast<uint8_t>((v & ~kC0CauseFlag) | rstsrc::C0RSEF);
-        return v;
+        return static_cast<SfrDevice&>(cpu_).sfr_read(addr, rmw);
     }
     catch_up(now());
     reschedule();

@@ -96,8 +96,6 @@ private:
     std::array<int, kCount> irq_{-1, -1};
     Ports* ports_ = nullptr;
     bool reset_due_ = false;     // CP0 low with C0RSEF: the reset is taken at the next event
-    bool c0_resetting_ = false;  // the reset in progress is ours
-    bool c0_flag_ = false;       // RSTSRC reads C0RSEF as the last reset's cause
     uint64_t c0_resets_ = 0;
     Waveform* wave_ = nullptr;
     std::array<int, kCount> wave_id_{-1, -1};

@@ -381,6 +381,8 @@ TEST(Comparators, Comparator0LowWithC0rsefResets) {
     t.step_to(Cycles{base + 206});
     ASSERT_EQ(t.cpu().resets().size(), 1u);
     EXPECT_EQ(t.cpu().resets()[0].at, Cycles{base + 205});
+    EXPECT_EQ(t.cpu().resets()[0].cause, ResetCause::Comparator0);
+    EXPECT_STREQ(to_string(t.cpu().resets()[0].cause), "comparator0");
     EXPECT_EQ(t.rd(RSTSRC), 0x20) << "C0RSEF names the cause";
     EXPECT_EQ(t.rd(CPT0CN), 0x00);
     EXPECT_EQ(t.rd(CPT0MX), 0xFF);
