@@ -42,12 +42,12 @@ constexpr uint8_t AD0RPT_MASK = 0x03;
 // 0x?0/0x?8 are), and the core's bit addressing follows the address rule.
 constexpr unsigned AD0PWR_SHIFT = 4, AD0TM_SHIFT = 2;
 constexpr uint8_t AD0TM_MASK = 0x03, AD0TK_MASK = 0x03;
-constexpr uint8_t AD0TM_RESERVED = 0, AD0TM_POST = 1, AD0TM_PRE = 2, AD0TM_DUAL = 3;
+[[maybe_unused]] constexpr uint8_t AD0TM_RESERVED = 0, AD0TM_POST = 1, AD0TM_PRE = 2, AD0TM_DUAL = 3;
 constexpr uint8_t ADC0MX_MASK = 0x1F;
 // REF0CN (SFR Def 7.1), as used by Silicon Labs' F41x_ADC0_ExternalInput.c (REF0CN = 0x13:
 // "on-chip VREF = 2.2 V and buffer"). BIASE is not required by the model: the F41x enables
 // the analog bias automatically for the blocks that need it [inference].
-constexpr uint8_t REFBE = 0x01, BIASE = 0x02, TEMPE = 0x04, REFSL = 0x08, REFLV = 0x10;
+[[maybe_unused]] constexpr uint8_t REFBE = 0x01, BIASE = 0x02, TEMPE = 0x04, REFSL = 0x08, REFLV = 0x10;
 // The VREF pin when neither VDD nor the internal buffer is the reference: P1.2 [inference
 // from DS §7, "P1.2 should be configured as analog and skipped" for an external VREF].
 constexpr unsigned kVrefPort = 1, kVrefPin = 2;

@@ -50,7 +50,7 @@ constexpr uint8_t SPIBSY = 0x80, MSTEN = 0x40, CKPHA = 0x20, CKPOL = 0x10, SLVSE
                   SRMT = 0x02, RXBMT = 0x01;
 constexpr uint8_t CFG_WRITABLE = MSTEN | CKPHA | CKPOL;
 // SPI0CN
-constexpr uint8_t SPIF = 0x80, WCOL = 0x40, MODF = 0x20, RXOVRN = 0x10, NSSMD1 = 0x08, NSSMD0 = 0x04,
+[[maybe_unused]] constexpr uint8_t SPIF = 0x80, WCOL = 0x40, MODF = 0x20, RXOVRN = 0x10, NSSMD1 = 0x08, NSSMD0 = 0x04,
                   TXBMT = 0x02, SPIEN = 0x01;
 constexpr uint8_t NSSMD = NSSMD1 | NSSMD0;
 constexpr int kSck = 0, kMosi = 1, kMiso = 2, kEnd = 3;

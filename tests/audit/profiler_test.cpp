@@ -12,7 +12,7 @@
 namespace iss::test {
 namespace {
 
-constexpr uint8_t NOP = 0x00, LJMP = 0x02, LCALL = 0x12, DEC_DIR = 0x15, RET = 0x22, RETI = 0x32,
+[[maybe_unused]] constexpr uint8_t NOP = 0x00, LJMP = 0x02, LCALL = 0x12, DEC_DIR = 0x15, RET = 0x22, RETI = 0x32,
                   MOV_A_IMM = 0x74, MOV_DIR_IMM = 0x75, MOV_R7_IMM = 0x7F, SJMP = 0x80, ANL_DIR_IMM = 0x53,
                   PUSH = 0xC0, SETB_BIT = 0xD2, DJNZ_R7 = 0xDF, INC_DIR = 0x05;
 

@@ -20,7 +20,7 @@ namespace {
 
 constexpr uint8_t ADC0CN = 0xE8;
 constexpr uint8_t AD0INT = 0x20, AD0BUSY = 0x10, AD0WINT = 0x08;
-constexpr uint16_t kStartAddr = 0x0100, kAfterStart = 0x0103;  // the start is a 3-byte MOV
+[[maybe_unused]] constexpr uint16_t kStartAddr = 0x0100, kAfterStart = 0x0103;  // the start is a 3-byte MOV
 constexpr uint16_t kEocVector = 0x0053;
 
 // A board whose voltages are a function of time; it records every sampling request.
