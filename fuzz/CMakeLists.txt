@@ -1,4 +1,5 @@
 # libFuzzer targets (docs/RELIABILITY.md), built with -DISS8051_FUZZ=ON and clang:
+#   cmake --preset sanitize   (build-asan: clang, also the unit tests and the firmware), or
 #   cmake -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang \
 #         -DISS8051_FUZZ=ON -DBUILD_TESTING=OFF -DISS8051_BUILD_FIRMWARE=OFF
 # Every library is compiled with -fsanitize=fuzzer-no-link,address,undefined (set in the

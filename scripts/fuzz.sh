@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Runs every libFuzzer target (fuzz/) for SECONDS each and prints a results table:
 #   scripts/fuzz.sh SECONDS [TARGET...]
-# Builds build-fuzz with clang (ISS8051_FUZZ=ON: ASan + UBSan + libFuzzer). Each target
-# starts from its committed seed corpus (fuzz/corpus/TARGET, not modified) and works in
-# build-fuzz/work/TARGET; a failing input is left there as crash-*, timeout-* or oom-*.
+# Builds the fuzz targets in build-asan (the `sanitize` preset: clang, ASan + UBSan +
+# libFuzzer, shared with scripts/sanitize.sh). Each target starts from its committed seed
+# corpus (fuzz/corpus/TARGET, not modified) and works in build-asan/work/TARGET; a failing
+# input is left there as crash-*, timeout-* or oom-*.
 # An "internal error" is an exception other than iss::InputError (fuzz/fuzz_common.h),
 # counted apart from other crashes. Exit status 1 when any target found anything.
 set -euo pipefail
@@ -12,11 +13,8 @@ SECONDS_EACH=${1:?usage: scripts/fuzz.sh SECONDS [TARGET...]}
 shift
 TARGETS=("$@")
 [ ${#TARGETS[@]} -eq 0 ] && TARGETS=(fuzz_image fuzz_symbols fuzz_frames fuzz_budget fuzz_nsp_script fuzz_nsp_uart fuzz_cpu)
-B=build-fuzz
-if [ ! -f $B/build.ninja ]; then
-  cmake -S . -B $B -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang \
-        -DISS8051_FUZZ=ON -DBUILD_TESTING=OFF -DISS8051_BUILD_FIRMWARE=OFF >/dev/null
-fi
+B=build-asan
+[ -f $B/build.ninja ] || cmake --preset sanitize >/dev/null
 cmake --build $B -j2 --target "${TARGETS[@]}" >/dev/null
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 export ASAN_OPTIONS=detect_leaks=0

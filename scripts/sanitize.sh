@@ -1,17 +1,14 @@
 #!/usr/bin/env bash
-# The sanitizer configuration (CI): ASan + UBSan build in build-asan, the unit tests
-# (the iss8051_tests executable) and the fuzz regressions under it, then a short firmware
-# regression: the first N frames (default 40) of the 800-frame set against the host
-# reference.
+# The sanitizer configuration (CI): clang with ASan + UBSan (the `sanitize` preset, in
+# build-asan, which scripts/fuzz.sh shares), the unit tests (the iss8051_tests executable)
+# and the fuzz regressions under it, then a short firmware regression: the first N frames
+# (default 40) of the 800-frame set against the host reference.
 #   scripts/sanitize.sh [N]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 N=${1:-40}
 B=build-asan
-cmake -S . -B $B -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-      -DCMAKE_CXX_FLAGS='-fsanitize=address,undefined -fno-omit-frame-pointer' \
-      -DCMAKE_C_FLAGS='-fsanitize=address,undefined -fno-omit-frame-pointer' \
-      -DCMAKE_EXE_LINKER_FLAGS='-fsanitize=address,undefined' >/dev/null
+[ -f $B/build.ninja ] || cmake --preset sanitize >/dev/null
 # Only what the run below needs (the simulator, the host reference, the firmware and the
 # unit tests): the tools, benchmarks and campaign tests are built and run by the release
 # configuration, and an ASan build of all of them would double CI's time.
