@@ -5,6 +5,8 @@
 __xdata fw_config_t cfg;
 __xdata ss_derived_t derived;
 __xdata uint8_t cfg_source;
+static __xdata uint16_t derived_crc;
+__xdata uint8_t config_errors;
 
 /* CRC-16/MCRF4XX (nsp.md): reflected 0x8408, init 0xFFFF, no final XOR. */
 uint16_t crc16_update(uint16_t crc, uint8_t b)
@@ -15,19 +17,7 @@ uint16_t crc16_update(uint16_t crc, uint8_t b)
     return crc;
 }
 
-uint16_t crc16_xram(const __xdata uint8_t *p, uint16_t n)
-{
-    uint16_t crc = 0xFFFF;
-    while (n--) crc = crc16_update(crc, *p++);
-    return crc;
-}
-
-uint16_t crc16_flash(uint16_t addr, uint16_t n)
-{
-    uint16_t crc = 0xFFFF;
-    while (n--) crc = crc16_update(crc, flash_read(addr++));
-    return crc;
-}
+/* crc16_xram and crc16_flash: CRC0 (hal.c). */
 
 void config_defaults(void)
 {
@@ -42,7 +32,29 @@ void config_defaults(void)
     cfg.crc = 0;
 }
 
-void config_apply(void) { ss_derive(&cfg.algo, &derived); }
+void config_apply(void)
+{
+    ss_derive(&cfg.algo, &derived);
+    config_seal();
+}
+
+/* The RAM copy carries its CRC at all times (cfg.crc, as in flash), and so do the
+   quantities derived from it. */
+void config_seal(void)
+{
+    cfg.crc = crc16_xram((const __xdata uint8_t *)&cfg, sizeof(fw_config_t) - 2);
+    derived_crc = crc16_xram((const __xdata uint8_t *)&derived, sizeof(derived));
+}
+
+uint8_t config_check(void)
+{
+    if (crc16_xram((const __xdata uint8_t *)&cfg, sizeof(fw_config_t) - 2) == cfg.crc &&
+        crc16_xram((const __xdata uint8_t *)&derived, sizeof(derived)) == derived_crc)
+        return 1;
+    config_errors++;
+    config_load();
+    return 0;
+}
 
 void config_load(void)
 {
@@ -64,7 +76,7 @@ void config_load(void)
 uint8_t config_save(void)
 {
     const uint16_t n = sizeof(fw_config_t) - 2;
-    cfg.crc = crc16_xram((const __xdata uint8_t *)&cfg, n);
+    config_seal();
     flash_erase_page(CONFIG_PAGE);
     flash_write(CONFIG_PAGE, (const __xdata uint8_t *)&cfg, sizeof(fw_config_t));
     return crc16_flash(CONFIG_PAGE, n) == cfg.crc;

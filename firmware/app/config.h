@@ -37,8 +37,17 @@ void config_defaults(void);
 void config_load(void);
 /* Erases the page and writes the configuration; returns 1 when the read-back matches. */
 uint8_t config_save(void);
+/* Derives, then seals (below). */
 void config_apply(void);
+/* Takes the CRC of the configuration (cfg.crc) and of the derived quantities; every
+   change of cfg ends with it. */
+void config_seal(void);
+/* 1 when both CRCs check out; else counts it (config_errors), reloads from flash (or the
+   defaults) and returns 0. */
+uint8_t config_check(void);
+extern __xdata uint8_t config_errors;
 
+/* CRC-16/MCRF4XX: bit by bit (crc16_update), or by CRC0 (hal.c) over XRAM or code. */
 uint16_t crc16_update(uint16_t crc, uint8_t b);
 uint16_t crc16_xram(const __xdata uint8_t *p, uint16_t n);
 uint16_t crc16_flash(uint16_t addr, uint16_t n);

@@ -38,9 +38,11 @@ static void clock_49mhz(void)
 
 void hal_init(void)
 {
-    /* VDD monitor on at the high threshold and as a reset source: flash writes need it */
+    /* VDD monitor on at the high threshold and as a reset source (flash writes need it;
+       a brown-out resets); the missing-clock detector too (a lost clock multiplier resets
+       instead of stopping the CPU) */
     VDM0CN = 0xA0;
-    RSTSRC = 0x02;
+    RSTSRC = 0x06;
     /* Ports: P0.4 TX push-pull; P1.0 SI and P1.1 CLK push-pull, low; P1.4/P1.5 analog */
     P1_0 = 0;
     P1_1 = 0;
@@ -114,10 +116,11 @@ static uint16_t adc_wait(void)
     return ((uint16_t)ADC0H << 8) | lo;
 }
 
-uint16_t det_acquire(uint16_t exposure_us, __xdata uint16_t *image, __pdata uint16_t *bg)
+/* The exposure is started by det_start and read out by det_readout, so that the main loop
+   can go round (and kick the watchdog) during a long one. */
+void det_start(uint16_t exposure_us)
 {
-    uint16_t ticks, top = 0, v, best = 0xFFFF, s1 = 0, s2 = 0;
-    __xdata uint16_t *p2 = image + 128;
+    uint16_t ticks;
     uint8_t k;
     if (exposure_us < EXPOSURE_MIN_US) exposure_us = EXPOSURE_MIN_US;
     if (exposure_us > EXPOSURE_MAX_US) exposure_us = EXPOSURE_MAX_US;
@@ -133,13 +136,27 @@ uint16_t det_acquire(uint16_t exposure_us, __xdata uint16_t *image, __pdata uint
     for (k = 1; k < 18; k++) CLK_PULSE();
     TR0 = 1;
     for (; k < 129; k++) CLK_PULSE();
+}
+
+/* The exposure left, in units of 256 Timer 0 ticks (0.25 ms), rounded down. */
+uint8_t det_left(void) { return TF0 ? 0 : 0xFF - TH0; }
+
+__xdata uint16_t det_crc;
+
+uint16_t det_readout(__xdata uint16_t *image, __pdata uint16_t *bg)
+{
+    uint16_t top = 0, v, best = 0xFFFF, s1 = 0, s2 = 0;
+    __xdata uint16_t *p2 = image + 128;
+    uint8_t k;
     while (!TF0) {
     }
     TR0 = 0;
     /* SI ends the integration; clock 1 puts pixels 0 and 128 on AO1 and AO2. Each
-       pixel is stored, checked for the brightest and added to its 8-pixel block
-       while the next conversion runs; the dark level (ss_background: the smallest
-       rounded block mean) comes out of the readout for nothing. */
+       pixel is stored, checked for the brightest, added to its 8-pixel block and to
+       the image's CRC (CRC0: pixel k, then 128 + k) while the next conversion runs; the
+       dark level (ss_background: the smallest rounded block mean) comes out of the
+       readout for nothing. */
+    crc0_set(0xFFFF);
     si_pulse();
     k = 0;
     ADC_START(0x0C);         /* AO1 on P1.4: pixel 0 */
@@ -147,12 +164,16 @@ uint16_t det_acquire(uint16_t exposure_us, __xdata uint16_t *image, __pdata uint
         v = adc_wait();
         ADC_START(0x0D);     /* AO2 on P1.5: pixel 128 + k */
         *image++ = v;
+        CRC0IN = v;
+        CRC0IN = v >> 8;
         if (v > top) top = v;
         s1 += v;
         v = adc_wait();
         CLK_PULSE();         /* next pixel; the 129th clock ends the readout */
         if (k != 127) ADC_START(0x0C);
         *p2++ = v;
+        CRC0IN = v;
+        CRC0IN = v >> 8;
         if (v > top) top = v;
         s2 += v;
         if ((k & 7) == 7) {
@@ -165,7 +186,23 @@ uint16_t det_acquire(uint16_t exposure_us, __xdata uint16_t *image, __pdata uint
         }
     } while (++k < 128);
     *bg = best;
+    det_crc = crc0_get();
     return top;
+}
+
+/* The readout's CRC of the image again (pixel k, then 128 + k). */
+uint16_t det_image_crc(const __xdata uint16_t *image)
+{
+    const __xdata uint8_t *a = (const __xdata uint8_t *)image, *b = a + 256;
+    uint8_t k = 128;
+    crc0_set(0xFFFF);
+    do {
+        CRC0IN = *a++;
+        CRC0IN = *a++;
+        CRC0IN = *b++;
+        CRC0IN = *b++;
+    } while (--k);
+    return crc0_get();
 }
 
 int16_t hal_temperature(void)
@@ -178,15 +215,20 @@ int16_t hal_temperature(void)
 
 /* ---- UART0 --------------------------------------------------------------- */
 
-#define TX_SIZE 128
+#define TX_SIZE 64
 static __xdata uint8_t tx_ring[TX_SIZE];
 static volatile uint8_t tx_head, tx_tail, tx_busy;
 
 __xdata uint8_t rx_buf[RX_MAX];
 volatile uint8_t rx_len, rx_ready;
-volatile uint16_t rx_errors;
+volatile uint16_t rx_errors, rx_bad_crc, rx_too_short;
 static uint8_t rx_pos, rx_esc, rx_bad, rx_sync;
+static __pdata uint16_t rx_crc;   /* CRC-16/MCRF4XX bit by bit (CRC0 belongs to the main loop) */
 
+/* The receiver checks each frame's length and CRC as it arrives and keeps only good
+   ones: a FEND ends a frame and opens the next, so a frame left unterminated (or any
+   other garbage) is dropped when the next frame's opening FEND arrives and never
+   occupies the buffer the next command needs. */
 void uart0_isr(void) __interrupt(4)
 {
     if (RI0) {
@@ -197,6 +239,10 @@ void uart0_isr(void) __interrupt(4)
             if (rx_sync && rx_pos) {
                 if (rx_bad || rx_ready)
                     rx_errors++;
+                else if (rx_pos < 5)
+                    rx_too_short++;
+                else if (rx_crc != 0)
+                    rx_bad_crc++;
                 else {
                     rx_len = rx_pos;
                     rx_ready = 1;
@@ -206,6 +252,7 @@ void uart0_isr(void) __interrupt(4)
             rx_pos = 0;
             rx_esc = 0;
             rx_bad = 0;
+            rx_crc = 0xFFFF;
         } else if (rx_sync) {
             if (rx_esc) {
                 rx_esc = 0;
@@ -222,6 +269,17 @@ void uart0_isr(void) __interrupt(4)
             if (rx_pos < RX_MAX) {
                 if (!rx_ready) rx_buf[rx_pos] = c;
                 rx_pos++;
+                {
+                    uint16_t r = rx_crc ^ c;
+                    uint8_t i = 8;
+                    do {
+                        if (r & 1)
+                            r = (r >> 1) ^ 0x8408;
+                        else
+                            r >>= 1;
+                    } while (--i);
+                    rx_crc = r;
+                }
             } else {
                 rx_bad = 1;  /* oversized */
             }
@@ -259,9 +317,12 @@ uint8_t uart_tx_idle(void) { return !tx_busy; }
 
 /* ---- Flash --------------------------------------------------------------- */
 
+/* The erase stalls the CPU for 20 ms, longer than the watchdog's period: the watchdog is
+   off across it and restarted (kicked) after it. */
 void flash_erase_page(uint16_t addr)
 {
     uint8_t ea = EA;
+    wdt_off();
     EA = 0;
     FLKEY = 0xA5;
     FLKEY = 0xF1;
@@ -269,6 +330,7 @@ void flash_erase_page(uint16_t addr)
     *(__xdata uint8_t *)addr = 0;
     PSCTL = 0x00;
     EA = ea;
+    wdt_kick();
 }
 
 void flash_write(uint16_t addr, const __xdata uint8_t *src, uint16_t n)
@@ -288,3 +350,110 @@ void flash_write(uint16_t addr, const __xdata uint8_t *src, uint16_t n)
 }
 
 uint8_t flash_read(uint16_t addr) { return *(__code uint8_t *)addr; }
+
+/* The configuration registers written again on every main-loop pass, so that an upset
+   of one (the baud timer's mode, the crossbar, an interrupt enable) lasts one pass. Only
+   registers without flags a write could lose; SCON0 keeps its TI0/RI0. */
+void hal_refresh(void)
+{
+    OSCICN = 0x87;
+    FLSCL = 0x10;
+    CLKSEL = 0x02;
+    VDM0CN = 0xA0;
+    RSTSRC = 0x06;
+    P0MDOUT |= 0x10;
+    P1MDOUT |= 0x03;
+    P1MDIN &= 0xCF;
+    P1SKIP |= 0x33;
+    XBR0 = 0x01;
+    XBR1 = 0x40;
+    CKCON = 0x0A;
+    TMOD = 0x21;
+    TH1 = 256 - 213;
+    TR1 = 1;
+    SCON0 &= 0x13;
+    SCON0 |= 0x10;
+    REF0CN = 0x17;
+    ADC0CF = 0x80;
+    ADC0TK = 0xFB;
+    AD0EN = 1;
+    EIE1 = 0;
+    EIE2 = 0;
+    IE = 0x90;              /* EA, ES0 */
+}
+
+/* ---- Watchdog and reset ----------------------------------------------------- */
+
+/* PCA0 module 5 on SYSCLK / 12 (4.083 MHz): a kick gives 256 x WDT_CPL5 + (256 - PCA0L)
+   PCA clocks, WDT_CPL5 x 62.7 us plus up to 62.7 us more. */
+void wdt_kick(void)
+{
+    if (!(PCA0MD & 0x40)) {
+        /* off (after start-up, an idle wait or a flash erase; or an upset cleared WDTE) */
+        PCA0MD = 0x00;      /* CPS = SYSCLK / 12 */
+        PCA0CPL5 = WDT_CPL5;
+        PCA0MD = 0x40;      /* WDTE */
+    }
+    PCA0CPL5 = WDT_CPL5;    /* an upset of the period lasts one kick */
+    PCA0CPH5 = 0;
+}
+
+void wdt_off(void) { PCA0MD &= 0xBF; }
+
+void sw_reset(void)
+{
+    while (!uart_tx_idle()) {
+    }                        /* let a reply already queued go out */
+    RSTSRC = 0x16;           /* SWRSF, with PORSF and MCDRSF kept */
+}
+
+/* ---- CRC0 (16-bit CCITT, MSB first) ----------------------------------------- */
+
+void crc0_set(uint16_t v)
+{
+    CRC0CN = 0x10;           /* CRC0SEL: 16-bit; CRC0PNT = 0 */
+    CRC0DAT = v;
+    CRC0DAT = v >> 8;
+}
+
+uint16_t crc0_get(void)
+{
+    uint8_t lo;
+    CRC0CN = 0x10;
+    lo = CRC0DAT;
+    return (uint16_t)CRC0DAT << 8 | lo;
+}
+
+/* CRC-16/MCRF4XX is the reflected CCITT CRC: each byte goes in bit-reversed (CRC0FLIP)
+   and the result comes out bit-reversed. */
+uint16_t crc0_reflect(uint16_t v)
+{
+    uint8_t lo;
+    CRC0FLIP = v >> 8;
+    lo = CRC0FLIP;
+    CRC0FLIP = v;
+    return (uint16_t)CRC0FLIP << 8 | lo;
+}
+
+uint16_t crc0_flash_run(uint16_t state, uint16_t addr, uint16_t n)
+{
+    const __code uint8_t *p = (const __code uint8_t *)addr;
+    crc0_set(state);
+    while (n--) {
+        CRC0FLIP = *p++;
+        CRC0IN = CRC0FLIP;
+    }
+    return crc0_get();
+}
+
+uint16_t crc16_flash(uint16_t addr, uint16_t n) { return crc0_reflect(crc0_flash_run(0xFFFF, addr, n)); }
+
+uint16_t crc16_xram(const __xdata uint8_t *p, uint16_t n)
+{
+    crc0_set(0xFFFF);
+    while (n--) {
+        CRC0FLIP = *p++;
+        CRC0IN = CRC0FLIP;
+    }
+    return crc0_reflect(crc0_get());
+}

@@ -18,15 +18,23 @@ void stage_begin(uint8_t id);
 void stage_end(uint8_t id);
 
 void hal_init(void);
+/* Writes the configuration registers again (once per main-loop pass). */
+void hal_refresh(void);
 
 /* Detector (TSL1402R on P1.0 SI, P1.1 CLK, AO1 on P1.4, AO2 on P1.5). */
 #define EXPOSURE_MIN_US 12u     /* the integration left by the flush readout itself */
 #define EXPOSURE_MAX_US 60000u  /* Timer 0 at SYSCLK/48 */
 void det_flush(void);
-/* One integration of exposure_us, then the readout into image (pixel 0 first);
-   returns the brightest code, and the dark level in *bg (the same integers as
-   ss_background, computed during the conversions). */
-uint16_t det_acquire(uint16_t exposure_us, __xdata uint16_t *image, __pdata uint16_t *bg);
+/* One integration of exposure_us: det_start starts it (the flush readout, Timer 0);
+   det_left is what is left of it in 0.25 ms units (rounded down); det_readout waits for the
+   rest and reads the image (pixel 0 first); it returns the brightest code, the dark level
+   in *bg (the same integers as ss_background, computed during the conversions) and in
+   det_crc the CRC0 of the image as read (det_image_crc computes it again). */
+void det_start(uint16_t exposure_us);
+uint8_t det_left(void);
+uint16_t det_readout(__xdata uint16_t *image, __pdata uint16_t *bg);
+uint16_t det_image_crc(const __xdata uint16_t *image);
+extern __xdata uint16_t det_crc;
 /* Board temperature from the ADC's sensor, 0.1 degC. */
 int16_t hal_temperature(void);
 
@@ -40,10 +48,26 @@ extern __xdata uint8_t rx_buf[RX_MAX];
 extern volatile uint8_t rx_len;       /* bytes of the completed frame */
 extern volatile uint8_t rx_ready;     /* a completed frame waits in rx_buf */
 extern volatile uint16_t rx_errors;   /* bad escapes, oversized frames, frames lost while busy */
+extern volatile uint16_t rx_bad_crc, rx_too_short;  /* frames dropped by the receiver */
 
 /* Flash (512-byte pages); interrupts are held off during each operation. */
 void flash_erase_page(uint16_t addr);
 void flash_write(uint16_t addr, const __xdata uint8_t *src, uint16_t n);
 uint8_t flash_read(uint16_t addr);
+
+/* Watchdog: PCA0 module 5 at SYSCLK / 12, about WDT_CPL5 x 62.7 us after each kick.
+   wdt_kick (re)starts it when it is off; only the main loop kicks it. */
+#define WDT_CPL5 160         /* 10.0-10.1 ms: the longest main-loop pass is 8.2 ms (docs/RELIABILITY.md) */
+void wdt_kick(void);
+void wdt_off(void);
+/* Software reset (after the queued reply has gone out). */
+void sw_reset(void);
+
+/* CRC0, 16-bit CCITT MSB first: crc0_set loads the result, crc0_get reads it. */
+void crc0_set(uint16_t v);
+uint16_t crc0_get(void);
+uint16_t crc0_reflect(uint16_t v);
+/* Continues the CCITT state over n code bytes, bit-reversed (the MCRF4XX CRC's state). */
+uint16_t crc0_flash_run(uint16_t state, uint16_t addr, uint16_t n);
 
 #endif

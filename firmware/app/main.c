@@ -2,9 +2,21 @@
  *
  * Each measurement: acquisition with auto-exposure, segmentation, assignment (eq. 5),
  * NLSQ peak position estimation (eqs. 6-22), optics (eqs. 15-16); the result waits for
- * the host's SUN_VECTOR request. Commands are served between the steps. Every step is
- * delimited by a stage marker (docs/STAGES.md). */
+ * the host's SUN_VECTOR request. Every step is delimited by a stage marker
+ * (docs/STAGES.md).
+ *
+ * Fault tolerance (docs/RELIABILITY.md, "The firmware's defences"): the main loop runs
+ * the measurement one step per pass (an exposure, a readout, segmentation with the
+ * assignment, one NLSQ iteration, a verifying iteration with the optics and the checks)
+ * and on every pass kicks the watchdog, writes the configuration registers again, checks
+ * one slice of the code's CRC and serves a command. A result is marked valid only when
+ * the verifying iteration stays put and the fit's residual, a second optics computation,
+ * the configuration's CRC, the image's CRC from its readout and the complements of the
+ * dark level and the peak all check out; the report then carries its own CRC until it
+ * is sent. */
 #include <C8051F410.h>
+
+#include <string.h>
 
 #include "config.h"
 #include "hal.h"
@@ -13,133 +25,128 @@
 
 __xdata uint16_t ss_image[SS_PIXELS];   /* 512 B: the frame */
 __xdata uint16_t ss_exposure_us = 300;  /* current integration time */
-static __xdata uint16_t top;            /* the frame's brightest code */
+static __xdata uint16_t top, top_inv;   /* the frame's brightest code, and its complement */
+static __pdata uint16_t bg;             /* the dark level */
+static __xdata uint16_t bg_inv, image_crc;
 
 static __xdata ss_peaks_t peaks;
 static __xdata ss_assign_t assign;
 static __xdata ss_fit_t fit;
+
+/* The measurement's step, with its complement. */
+#define ST_IDLE 0
+#define ST_EXPOSE 1
+#define ST_SEGMENT 2
+#define ST_NLSQ 3
+#define ST_VERIFY 4
+static __xdata uint8_t state, state_inv;
+static __xdata uint8_t attempt, m_status;
+static __xdata int16_t temperature;
+
+/* The code's CRC: the reference taken at start-up (with its complement), and the slice
+   scan that checks it again. */
+#define CODE_END PATCH_FIRST
+#define SLICE 256u
+#define SLICE_FAST 2048u
+static __xdata uint16_t code_ref, code_ref_inv, scan_addr, scan_crc;
 
 #define STATUS_VALID 0x01
 #define STATUS_SATURATED 0x02
 #define STATUS_DARK 0x04
 #define STATUS_EXPOSURE_LIMIT 0x08
 
+/* The fit's rms residual of a good image stays below a few tens of counts (docs/RELIABILITY.md) */
+#define RMS_MAX 200.0f
+
 /* Saturation shows as codes near the divider's ceiling (docs/BOARD.md: 3798). */
 #define SATURATION_CODE 3700
 
-/* Auto-exposure: up to four readouts, each scaling the integration time so that the
-   brightest pixel lands near cfg.target_counts above the dark level. */
-static uint8_t acquire(__pdata uint16_t *bg, __pdata uint8_t *status)
+static void set_state(uint8_t s)
 {
-    /* once per measurement: XRAM, not the internal RAM the hot loops need */
-    static __xdata uint8_t attempt;
-    static __xdata uint16_t signal;
+    state = s;
+    state_inv = ~s;
+}
+
+/* Auto-exposure: up to four readouts, each scaling the integration time so that the
+   brightest pixel lands near cfg.target_counts above the dark level. After each readout:
+   AGAIN to expose again (at ss_exposure_us), or the image's fault. */
+#define AGAIN 0xFF
+static uint8_t exposure_next(void)
+{
     static __xdata uint32_t next;
-    *status = 0;
+    uint16_t signal = top > bg ? top - bg : 0;
     if (cfg.exposure_us) {
-        ss_exposure_us = cfg.exposure_us;
-        top = det_acquire(ss_exposure_us, ss_image, bg);
-        if (top >= SATURATION_CODE) *status |= STATUS_SATURATED;
+        if (top >= SATURATION_CODE) m_status |= STATUS_SATURATED;
         return SS_OK;
     }
-    for (attempt = 0; attempt < 4; attempt++) {
-        top = det_acquire(ss_exposure_us, ss_image, bg);
-        signal = top > *bg ? top - *bg : 0;
-        if (top >= SATURATION_CODE) {
-            if (ss_exposure_us <= EXPOSURE_MIN_US) {
-                *status |= STATUS_SATURATED | STATUS_EXPOSURE_LIMIT;
-                return SS_FAULT_SATURATED;
-            }
-            ss_exposure_us = ss_exposure_us / 4 > EXPOSURE_MIN_US ? ss_exposure_us / 4 : EXPOSURE_MIN_US;
-            continue;
+    if (top >= SATURATION_CODE) {
+        if (ss_exposure_us <= EXPOSURE_MIN_US) {
+            m_status |= STATUS_SATURATED | STATUS_EXPOSURE_LIMIT;
+            return SS_FAULT_SATURATED;
         }
-        next = signal ? (uint32_t)ss_exposure_us * cfg.target_counts / signal : (uint32_t)cfg.exposure_max_us;
-        if (next > cfg.exposure_max_us) next = cfg.exposure_max_us;
-        if (next < EXPOSURE_MIN_US) next = EXPOSURE_MIN_US;
-        /* within -50 % / +40 % of the target: use this image, aim the next one */
-        if (signal >= cfg.target_counts / 2 && signal <= cfg.target_counts + cfg.target_counts / 2 * 4 / 5) {
-            ss_exposure_us = (uint16_t)next;
-            return SS_OK;
-        }
-        if (signal < cfg.target_counts / 2 && ss_exposure_us >= cfg.exposure_max_us) {
-            *status |= STATUS_EXPOSURE_LIMIT;
-            if (signal < cfg.min_counts) {
-                *status |= STATUS_DARK;
-                return SS_FAULT_DARK;
-            }
-            return SS_OK;
-        }
-        ss_exposure_us = (uint16_t)next;
+        ss_exposure_us = ss_exposure_us / 4 > EXPOSURE_MIN_US ? ss_exposure_us / 4 : EXPOSURE_MIN_US;
+        goto again;
     }
+    next = signal ? (uint32_t)ss_exposure_us * cfg.target_counts / signal : (uint32_t)cfg.exposure_max_us;
+    if (next > cfg.exposure_max_us) next = cfg.exposure_max_us;
+    if (next < EXPOSURE_MIN_US) next = EXPOSURE_MIN_US;
+    /* within -50 % / +40 % of the target: use this image, aim the next one */
+    if (signal >= cfg.target_counts / 2 && signal <= cfg.target_counts + cfg.target_counts / 2 * 4 / 5) {
+        ss_exposure_us = (uint16_t)next;
+        return SS_OK;
+    }
+    if (signal < cfg.target_counts / 2 && ss_exposure_us >= cfg.exposure_max_us) {
+        m_status |= STATUS_EXPOSURE_LIMIT;
+        if (signal < cfg.min_counts) {
+            m_status |= STATUS_DARK;
+            return SS_FAULT_DARK;
+        }
+        return SS_OK;
+    }
+    ss_exposure_us = (uint16_t)next;
+again:
+    if (++attempt < 4) return AGAIN;
     /* the last image stands unless it is unusable */
     if (top >= SATURATION_CODE) {
-        *status |= STATUS_SATURATED;
+        m_status |= STATUS_SATURATED;
         return SS_FAULT_SATURATED;
     }
     if (signal < cfg.min_counts) {
-        *status |= STATUS_DARK;
+        m_status |= STATUS_DARK;
         return SS_FAULT_DARK;
     }
     return SS_OK;
 }
 
-/* One measurement; the result goes to `report` unless a SYNC cut it short. */
-static void measure(void)
+/* The result of the measurement (a fault, or the fit's positions through the optics). */
+static void finish(uint8_t fault)
 {
-    uint16_t bg;
-    uint8_t status, fault;
-    int16_t temperature;
-    static __xdata float s0[3];
-
-    stage_begin(STAGE_MEASUREMENT);
-    stage_begin(STAGE_ACQUISITION);
-    fault = acquire(&bg, &status);
-    temperature = hal_temperature();
-    frame_counter++;
-    stage_end(STAGE_ACQUISITION);
-    s0[0] = s0[1] = s0[2] = 0.0f;
-    fit.iterations = 0;
-    fit.rms = 0.0f;
-    assign.type = 255;
-
-    if (fault == SS_OK) {
-        stage_begin(STAGE_SEGMENTATION);
-        ss_segment(ss_image, bg, top, cfg.algo.peak_pct, cfg.algo.dip_pct, &peaks);
-        stage_end(STAGE_SEGMENTATION);
-        nsp_poll();
-
-        stage_begin(STAGE_ASSIGNMENT);
-        fault = ss_assign(&peaks, &derived, cfg.algo.spacing_tol_px, &assign);
-        if (fault == SS_OK) ss_nlsq_init(ss_image, bg, &peaks, &assign, &derived, &fit);
-        stage_end(STAGE_ASSIGNMENT);
-        if (fault != SS_OK) assign.type = 255;
-    }
-    while (fault == SS_OK) {
-        nsp_poll();
-        if (sync_pending && cfg.mode == MODE_CONTINUOUS) {
-            /* a SYNC restarts at once: this frame's result is dropped */
-            stage_end(STAGE_MEASUREMENT);
-            return;
-        }
-        stage_begin(STAGE_NLSQ);
-        fault = ss_nlsq_iterate(ss_image, bg, &derived, cfg.algo.tol_px, &fit);
-        stage_end(STAGE_NLSQ);
-        if (fit.converged || fit.iterations >= cfg.algo.max_iter) break;
-    }
-    report.m_x = 0.0f;
-    report.m_y = 0.0f;
+    static __xdata float s0[5], s1[3];
+    static __xdata uint8_t k, diff;
+    memset(s0, 0, sizeof(s0));
     if (fault == SS_OK) {
         stage_begin(STAGE_OPTICS);
-        report.m_x = fit.mx1 + 0.5f * derived.sx_px;
-        report.m_y = fit.my1 + 0.5f * derived.sy_px;
-        fault = ss_optics(&cfg.algo, &derived, report.m_x, report.m_y, s0);
+        s0[3] = fit.mx1 + 0.5f * derived.sx_px;
+        s0[4] = fit.my1 + 0.5f * derived.sy_px;
+        fault = ss_optics(&cfg.algo, &derived, s0[3], s0[4], s0);
         stage_end(STAGE_OPTICS);
     }
-
-    report.x = s0[0];
-    report.y = s0[1];
-    report.z = s0[2];
-    report.status = status | (fault == SS_OK ? STATUS_VALID : 0);
+    if (fault == SS_OK) {
+        /* the checks before the valid bit: the optics once more (s0 is a unit vector by
+           construction: the same bits twice are one), the fit's residual, the
+           configuration's CRC, the image's CRC, the complements */
+        ss_optics(&cfg.algo, &derived, s0[3], s0[4], s1);
+        diff = 0;
+        for (k = 0; k < sizeof(s1); k++) diff |= ((__xdata uint8_t *)s0)[k] ^ ((__xdata uint8_t *)s1)[k];
+        if (diff || !(fit.rms < RMS_MAX) || !inputs_ok()) {
+            fault = FW_FAULT_CHECK;
+            check_errors++;
+        }
+        if (fault != SS_OK) memset(s0, 0, sizeof(s0));
+    }
+    memcpy(&report.x, s0, 12);
+    memcpy(&report.m_x, s0 + 3, 8);
+    report.status = (m_status & (uint8_t)~STATUS_VALID) | (fault == SS_OK ? STATUS_VALID : 0);
     report.fault = fault;
     report.image_type = assign.type;
     report.iterations = fit.iterations;
@@ -147,37 +154,221 @@ static void measure(void)
     report.exposure_us = ss_exposure_us;
     report.temperature = temperature;
     report.frame = frame_counter;
-    if (fault != SS_OK) {
-        report.m_x = 0.0f;
-        report.m_y = 0.0f;
-    }
+    report_seal();
+    set_state(ST_IDLE);
     stage_end(STAGE_MEASUREMENT);
+}
+
+/* The measurement's steps, one per main-loop pass. */
+static void measure_start(void)
+{
+    config_check();
+    stage_begin(STAGE_MEASUREMENT);
+    stage_begin(STAGE_ACQUISITION);
+    attempt = 0;
+    m_status = 0;
+    if (cfg.exposure_us) ss_exposure_us = cfg.exposure_us;
+    set_state(ST_EXPOSE);
+    det_start(ss_exposure_us);
+    if (!det_left()) step_expose();
+}
+
+/* The readout (waiting for the rest of the exposure), then the next exposure at once
+   while it is shorter than 0.25 ms; a longer one ends in a later pass. The main loop comes
+   here within 1 ms of an exposure's end, skipping the rest of its pass, so an exposure
+   lasts what it should. The longest such pass: a 1 ms wait, then four readouts (1.4 ms
+   each) and three exposures of at most 0.25 ms, about 7.4 ms. */
+static void step_expose(void)
+{
+    uint8_t fault;
+    for (;;) {
+        top = det_readout(ss_image, &bg);
+        fault = exposure_next();
+        if (fault != AGAIN) break;
+        det_start(ss_exposure_us);
+        if (det_left()) return;
+    }
+    image_crc = det_crc;
+    top_inv = ~top;
+    bg_inv = ~bg;
+    temperature = hal_temperature();
+    frame_counter++;
+    stage_end(STAGE_ACQUISITION);
+    fit.iterations = 0;
+    fit.rms = 0.0f;
+    assign.type = 255;
+    if (fault != SS_OK) {
+        finish(fault);
+        return;
+    }
+    set_state(ST_SEGMENT);
+}
+
+/* The inputs of the steps: the image as read (its CRC), the dark level and the peak (their
+   complements), the configuration (its CRC; a bad one is reloaded). */
+static uint8_t inputs_ok(void)
+{
+    return det_image_crc(ss_image) == image_crc && top == (uint16_t)~top_inv && bg == (uint16_t)~bg_inv &&
+           config_check();
+}
+
+/* Before each step after the acquisition: a SYNC in continuous mode drops the measurement
+   in progress, and so does an input that no longer checks out (an upset since the
+   readout). The main loop starts the next measurement at once; the last report stands
+   meanwhile (it was checked when it was made). */
+static uint8_t dropped(void)
+{
+    if (!inputs_ok()) {
+        check_errors++;
+        sync_pending = 1;
+    } else if (!(sync_pending && cfg.mode == MODE_CONTINUOUS)) {
+        return 0;
+    }
+    set_state(ST_IDLE);
+    stage_end(STAGE_MEASUREMENT);
+    return 1;
+}
+
+static void step_segment(void)
+{
+    uint8_t fault;
+    if (dropped()) return;
+    stage_begin(STAGE_SEGMENTATION);
+    ss_segment(ss_image, bg, top, cfg.algo.peak_pct, cfg.algo.dip_pct, &peaks);
+    stage_end(STAGE_SEGMENTATION);
+    stage_begin(STAGE_ASSIGNMENT);
+    fault = ss_assign(&peaks, &derived, cfg.algo.spacing_tol_px, &assign);
+    if (fault == SS_OK) ss_nlsq_init(ss_image, bg, &peaks, &assign, &derived, &fit);
+    stage_end(STAGE_ASSIGNMENT);
+    if (fault != SS_OK) {
+        assign.type = 255;
+        finish(fault);
+        return;
+    }
+    set_state(ST_NLSQ);
+}
+
+static void step_nlsq(void)
+{
+    uint8_t fault;
+    if (dropped()) return;
+    stage_begin(STAGE_NLSQ);
+    fault = ss_nlsq_iterate(ss_image, bg, &derived, cfg.algo.tol_px, &fit);
+    stage_end(STAGE_NLSQ);
+    if (fault != SS_OK)
+        finish(fault);
+    else if (fit.converged || fit.iterations >= cfg.algo.max_iter)
+        set_state(ST_VERIFY);
+}
+
+/* One more iteration from the result: a fit that an upset pushed somewhere else (a
+   counter, a matrix, a position hit during the iterations) moves; a good one stays within
+   VERIFY_PX. The result stays the one the iterations gave. */
+#define VERIFY_PX 0.02f
+static void step_verify(void)
+{
+    static __xdata float mx, my, rms, d;
+    static __xdata uint8_t it;
+    uint8_t fault;
+    if (dropped()) return;
+    mx = fit.mx1;
+    my = fit.my1;
+    rms = fit.rms;
+    it = fit.iterations;
+    stage_begin(STAGE_NLSQ);
+    fault = ss_nlsq_iterate(ss_image, bg, &derived, cfg.algo.tol_px, &fit);
+    stage_end(STAGE_NLSQ);
+    d = fit.mx1 - mx;
+    if (fault == SS_OK && !(d < VERIFY_PX && d > -VERIFY_PX)) fault = FW_FAULT_CHECK;
+    d = fit.my1 - my;
+    if (fault == SS_OK && !(d < VERIFY_PX && d > -VERIFY_PX)) fault = FW_FAULT_CHECK;
+    if (fault == FW_FAULT_CHECK) check_errors++;
+    fit.mx1 = mx;
+    fit.my1 = my;
+    fit.rms = rms;
+    fit.iterations = it;
+    finish(fault);
+}
+
+/* One slice of the code's CRC (a bigger one while a CRC command waits): at the end of
+   the area the CRC command's reply, and a reset if the code differs from start-up. */
+static void code_check_step(void)
+{
+    uint16_t n = crc_requests ? SLICE_FAST : SLICE;
+    if (scan_addr >= CODE_END) scan_addr = 0;   /* an upset of the scan itself */
+    if (n > CODE_END - scan_addr) n = CODE_END - scan_addr;
+    scan_crc = crc0_flash_run(scan_addr ? scan_crc : 0xFFFF, scan_addr, n);
+    scan_addr += n;
+    if (scan_addr < CODE_END) return;
+    scan_addr = 0;
+    n = crc0_reflect(scan_crc);
+    while (crc_requests) {
+        crc_requests--;
+        nsp_reply_crc(n);
+    }
+    if (code_ref != (uint16_t)~code_ref_inv) {
+        /* the reference itself was hit: the code was checked at start-up, keep this one */
+        check_errors++;
+        code_ref = n;
+        code_ref_inv = ~n;
+    } else if (n != code_ref) {
+        sw_reset();
+    }
 }
 
 void main(void)
 {
     hal_init();
     config_load();
+    code_ref = crc16_flash(0, CODE_END);
+    code_ref_inv = ~code_ref;
     report.fault = SS_FAULT_DARK;
     report.image_type = 255;
+    report_seal();
+    set_state(ST_IDLE);
     /* the first readout after power-up has integrated since power-up: discard it */
     det_flush();
     for (;;) {
-        nsp_poll();
+        /* The only place the watchdog is kicked. A pass serves a command or does a step
+           of the measurement, not both: the longest pass is the last NLSQ iteration with
+           the optics and the checks (about 8.2 ms), or a PATCH (7 ms); hal.h, WDT_CPL5. */
+        wdt_kick();
+        hal_refresh();
+        if (state != (uint8_t)~state_inv) sw_reset();
+        if (state == ST_EXPOSE && det_left() < 4) {
+            step_expose();
+            continue;
+        }
+        code_check_step();
+        if (nsp_poll() || state == ST_EXPOSE) continue;
+        if (crc_requests) continue;  /* the CRC reply first: a few ms */
+        if (state == ST_SEGMENT) {
+            step_segment();
+            continue;
+        }
+        if (state == ST_NLSQ) {
+            step_nlsq();
+            continue;
+        }
+        if (state == ST_VERIFY) {
+            step_verify();
+            continue;
+        }
         if (cfg.mode == MODE_CONTINUOUS || sync_pending) {
             sync_pending = 0;
-            measure();
+            measure_start();
             continue;
         }
         /* Nothing to do until a byte arrives: PCON idle stops the CPU clock (the
-           peripherals run) until an interrupt. With interrupts off, nothing can slip in
-           between the test and the sleep; a UART interrupt that arrives meanwhile stays
-           pending, and SETB EA followed by ORL PCON goes idle only for it to end the
-           idle at once (the instruction after a write to IE always executes before
-           an interrupt is taken). */
+           peripherals run) until an interrupt; the watchdog is off meanwhile (the next
+           pass restarts it). With interrupts off, nothing can slip in between the test
+           and the sleep; a UART interrupt that arrives meanwhile stays pending, and SETB
+           EA followed by ORL PCON goes idle only for it to end the idle at once (the
+           instruction after a write to IE always executes before an interrupt is taken). */
 #ifndef SS411_NO_IDLE
         EA = 0;
         if (!rx_ready && !sync_pending && cfg.mode != MODE_CONTINUOUS) {
+            wdt_off();
             EA = 1;
             PCON |= 0x01;   /* IDLE */
         }

@@ -11,9 +11,13 @@ __xdata sun_report_t report;
 volatile uint8_t sync_pending;
 __xdata uint16_t frame_counter;
 
-/* Counters reported in TELEMETRY (docs/ICD.md). */
-static __xdata uint16_t rx_frames, bad_crc, too_short, not_for_us, nacks;
-static __xdata uint8_t last_src;
+/* Counters reported in TELEMETRY (docs/ICD.md); the receiver counts bad CRCs and
+   short frames (hal.c). */
+static __xdata uint16_t rx_frames, not_for_us, nacks;
+static __xdata uint8_t last_src, crc_src;
+__xdata uint16_t check_errors;
+__xdata uint8_t crc_requests;
+static __xdata uint16_t report_crc;
 
 /* Reply: header, data, CRC, SLIP-escaped on the fly. */
 static uint16_t tx_crc;
@@ -94,7 +98,7 @@ static void ack_empty(uint8_t code)
 
 static uint16_t get_u16(const __xdata uint8_t *p) { return (uint16_t)p[0] | (uint16_t)p[1] << 8; }
 
-static const char ident[] = "SS-411 iss8051 firmware 1.0";
+static const __code char ident[] = "SS-411 iss8051 firmware 1.0";
 
 static void cmd_app_telemetry(const __xdata uint8_t *d, uint8_t n)
 {
@@ -121,9 +125,10 @@ static void cmd_app_telemetry(const __xdata uint8_t *d, uint8_t n)
         reply_u8(2);
         reply_u16((uint16_t)hal_temperature());
         reply_u16(rx_errors);
-        reply_u16(bad_crc);
-        reply_u16(too_short);
+        reply_u16(rx_bad_crc);
+        reply_u16(rx_too_short);
         reply_u16(RSTSRC);
+        reply_u16(check_errors + config_errors);
         reply_end();
         break;
     case 3: /* SENSOR: h rho_x rho_y psi phi n pitch d_x d_y */
@@ -140,15 +145,19 @@ static void cmd_app_telemetry(const __xdata uint8_t *d, uint8_t n)
 static void cmd_app_command(__xdata uint8_t *d, uint8_t n)
 {
     uint8_t ok = 1;
+    uint16_t v;
     if (n < 1) {
         nack(0x08, NACK_LENGTH);
         return;
     }
+    /* a change is made to a configuration that checks out, and sealed again after it */
+    config_check();
     switch (d[0]) {
-    case 1: /* EXPOSURE u16 us, 0 = automatic */
+    case 1: /* EXPOSURE u16 us, 0 = automatic: checked before it is stored */
         if (n != 3) goto bad_length;
-        cfg.exposure_us = get_u16(d + 1);
-        if (cfg.exposure_us > EXPOSURE_MAX_US) goto bad_value;
+        v = get_u16(d + 1);
+        if (v && (v < EXPOSURE_MIN_US || v > EXPOSURE_MAX_US)) goto bad_value;
+        cfg.exposure_us = v;
         break;
     case 2: /* MODE u8 */
         if (n != 2) goto bad_length;
@@ -198,14 +207,14 @@ static void cmd_app_command(__xdata uint8_t *d, uint8_t n)
         break;
     case 8: /* EXPOSURE_LIMITS max_us u16, target u16, min u16 */
         if (n != 7) goto bad_length;
-        if (get_u16(d + 1) < EXPOSURE_MIN_US || get_u16(d + 1) > EXPOSURE_MAX_US || get_u16(d + 3) > 3600) goto bad_value;
-        cfg.exposure_max_us = get_u16(d + 1);
-        cfg.target_counts = get_u16(d + 3);
-        cfg.min_counts = get_u16(d + 5);
+        v = get_u16(d + 1);
+        if (v < EXPOSURE_MIN_US || v > EXPOSURE_MAX_US || get_u16(d + 3) > 3600) goto bad_value;
+        memcpy(&cfg.exposure_max_us, d + 1, 6);  /* exposure_max_us, target_counts, min_counts */
         break;
     default:
         goto bad_value;
     }
+    config_seal();
     ack_empty(0x08);
     return;
 bad_length:
@@ -247,8 +256,20 @@ static void cmd_patch(__xdata uint8_t *d, uint8_t n)
     reply_end();
 }
 
+void report_seal(void) { report_crc = crc16_xram((const __xdata uint8_t *)&report, sizeof(report)); }
+
+/* The report goes out as it was completed, or (when its CRC or the configuration's
+   does not check out) without a fix: never a changed vector with the valid bit. */
 static void cmd_sun_vector(void)
 {
+    if (!config_check() || crc16_xram((const __xdata uint8_t *)&report, sizeof(report)) != report_crc) {
+        check_errors++;
+        report.x = report.y = report.z = 0.0f;
+        report.m_x = report.m_y = 0.0f;
+        report.status &= ~0x01;
+        report.fault = FW_FAULT_CHECK;
+        report_seal();
+    }
     reply_begin(0x09, 1);
     reply_data((const __xdata uint8_t *)&report, sizeof(report));
     reply_end();
@@ -260,8 +281,8 @@ static void cmd_telemetry(void)
     reply_u16(frame_counter);
     reply_u16(rx_frames);
     reply_u16(rx_errors);
-    reply_u16(bad_crc);
-    reply_u16(too_short);
+    reply_u16(rx_bad_crc);
+    reply_u16(rx_too_short);
     reply_u16(not_for_us);
     reply_u16(nacks);
     reply_u16(report.exposure_us);
@@ -269,20 +290,23 @@ static void cmd_telemetry(void)
     reply_end();
 }
 
-void nsp_poll(void)
+void nsp_reply_crc(uint16_t crc)
+{
+    uint8_t src = last_src;
+    last_src = crc_src;
+    reply_begin(0x06, 1);
+    reply_u16(crc);
+    reply_end();
+    last_src = src;
+}
+
+uint8_t nsp_poll(void)
 {
     uint8_t n, code, poll;
     __xdata uint8_t *d;
-    if (!rx_ready) return;
+    if (!rx_ready) return 0;
     n = rx_len;
-    if (n < 5) {
-        too_short++;
-        goto done;
-    }
-    if (crc16_xram(rx_buf, n) != 0) {
-        bad_crc++;
-        goto done;
-    }
+    /* the receiver delivers only frames of 5 bytes or more with a good CRC */
     if (rx_buf[0] != NSP_ADDR) {
         not_for_us++;
         goto done;
@@ -303,7 +327,7 @@ void nsp_poll(void)
         if (n) goto bad_length;
         reply_begin(0x00, 1);
         {
-            const char *s = ident;
+            const __code char *s = ident;
             while (*s) reply_u8((uint8_t)*s++);
         }
         reply_end();
@@ -316,9 +340,10 @@ void nsp_poll(void)
         }
         reply_begin(0x02, 1);
         {
-            uint16_t a = get_u16(d);
-            uint8_t k;
-            for (k = 0; k < d[2]; k++) reply_u8(flash_read(a + k));
+            static __xdata uint16_t a;
+            static __xdata uint8_t k;
+            a = get_u16(d);
+            for (k = d[2]; k; k--) reply_u8(flash_read(a++));
         }
         reply_end();
         break;
@@ -326,11 +351,11 @@ void nsp_poll(void)
         if (n) goto bad_length;
         cmd_telemetry();
         break;
-    case 0x06: /* CRC of the application area 0x0000-0x6FFF */
+    case 0x06: /* CRC of the application area 0x0000-0x6FFF: the code scan answers it
+                  (main.c, a few ms) while commands keep being served */
         if (n) goto bad_length;
-        reply_begin(0x06, 1);
-        reply_u16(crc16_flash(0, PATCH_FIRST));
-        reply_end();
+        crc_src = last_src;
+        crc_requests++;
         break;
     case 0x07:
         cmd_app_telemetry(d, n);
@@ -358,4 +383,5 @@ bad_length:
     nack(code, NACK_LENGTH);
 done:
     rx_ready = 0;
+    return 1;
 }

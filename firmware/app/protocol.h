@@ -20,11 +20,21 @@ typedef struct {
     float m_x, m_y;        /* mean pair positions, pixels */
 } sun_report_t;
 
+/* fault 9: a check before the valid bit failed (docs/ICD.md) */
+#define FW_FAULT_CHECK 9
+
 extern __xdata sun_report_t report;
+/* The report's CRC: taken when it is complete, checked before SUN_VECTOR sends it. */
+void report_seal(void);
+/* Checks failed since reset (configuration, image, report, results); HEALTH reports it. */
+extern __xdata uint16_t check_errors;
+/* CRC commands waiting for the code scan (main.c) to finish; it answers each. */
+extern __xdata uint8_t crc_requests;
+void nsp_reply_crc(uint16_t crc);
 extern volatile uint8_t sync_pending;
 extern __xdata uint16_t frame_counter;
 
-/* Handles a received frame if one is waiting. */
-void nsp_poll(void);
+/* Handles a received frame if one is waiting; 1 if one was. */
+uint8_t nsp_poll(void);
 
 #endif
