@@ -99,6 +99,17 @@ if(ISS8051_BUILD_FIRMWARE)
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/app/batch_test.py $<TARGET_FILE:iss8051>
                    ${SS411_ASM_IHX} ${PROJECT_SOURCE_DIR}/traces/regression_800.frames)
 
+  # The firmware under injected faults and serial garbage (issue 16; tests/firmware/ss411_faults.py):
+  # a short upset campaign, the PC upsets, stuck pins, brown-out, clock loss, corrupted
+  # replies, random byte streams, the three serial bugs of docs/RELIABILITY.md.
+  foreach(c upsets pc_upsets stuck_clk stuck_si brownout clkmul_loss uart_corrupt garbage known_bugs)
+    add_test(NAME ss411_faults.${c}
+             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/firmware/ss411_faults.py
+                     --iss $<TARGET_FILE:iss8051> --fw ${SS411_ASM_IHX}
+                     --campaign ${PROJECT_SOURCE_DIR}/scripts/upset_campaign.py ${c})
+    set_tests_properties(ss411_faults.${c} PROPERTIES TIMEOUT 600)
+  endforeach()
+
   # CI gate for the SS-411 firmware: 20 frames of the regression set against the committed
   # budget (firmware/ss411.budget.json). The run ends at its cycle limit (status 3, the
   # firmware loops forever); a broken budget gives status 6 and fails the test.

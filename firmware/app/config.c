@@ -1,5 +1,7 @@
 #include "config.h"
 
+#include <string.h>
+
 #include "hal.h"
 
 __xdata fw_config_t cfg;
@@ -7,15 +9,6 @@ __xdata ss_derived_t derived;
 __xdata uint8_t cfg_source;
 static __xdata uint16_t derived_crc;
 __xdata uint8_t config_errors;
-
-/* CRC-16/MCRF4XX (nsp.md): reflected 0x8408, init 0xFFFF, no final XOR. */
-uint16_t crc16_update(uint16_t crc, uint8_t b)
-{
-    uint8_t i;
-    crc ^= b;
-    for (i = 0; i < 8; i++) crc = (crc & 1) ? (crc >> 1) ^ 0x8408 : crc >> 1;
-    return crc;
-}
 
 /* crc16_xram and crc16_flash: CRC0 (hal.c). */
 
@@ -58,15 +51,10 @@ uint8_t config_check(void)
 
 void config_load(void)
 {
-    uint16_t i;
-    __xdata uint8_t *d = (__xdata uint8_t *)&cfg;
-    const uint16_t n = sizeof(fw_config_t) - 2;
-    if (crc16_flash(CONFIG_PAGE, n) == ((uint16_t)flash_read(CONFIG_PAGE + n) | (uint16_t)flash_read(CONFIG_PAGE + n + 1) << 8) &&
-        flash_read(CONFIG_PAGE) == (CONFIG_MAGIC & 0xFF) && flash_read(CONFIG_PAGE + 1) == (CONFIG_MAGIC >> 8) &&
-        flash_read(CONFIG_PAGE + 2) == CONFIG_VERSION) {
-        for (i = 0; i < sizeof(fw_config_t); i++) d[i] = flash_read(CONFIG_PAGE + i);
-        cfg_source = 1;
-    } else {
+    memcpy(&cfg, (const __code void *)CONFIG_PAGE, sizeof(fw_config_t));
+    cfg_source = 1;
+    if (crc16_xram((const __xdata uint8_t *)&cfg, sizeof(fw_config_t) - 2) != cfg.crc || cfg.magic != CONFIG_MAGIC ||
+        cfg.version != CONFIG_VERSION) {
         config_defaults();
         cfg_source = 0;
     }

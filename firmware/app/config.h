@@ -47,8 +47,7 @@ void config_seal(void);
 uint8_t config_check(void);
 extern __xdata uint8_t config_errors;
 
-/* CRC-16/MCRF4XX: bit by bit (crc16_update), or by CRC0 (hal.c) over XRAM or code. */
-uint16_t crc16_update(uint16_t crc, uint8_t b);
+/* CRC-16/MCRF4XX by CRC0 (hal.c) over XRAM or code. */
 uint16_t crc16_xram(const __xdata uint8_t *p, uint16_t n);
 uint16_t crc16_flash(uint16_t addr, uint16_t n);
 

@@ -61,6 +61,9 @@ static __xdata uint16_t code_ref, code_ref_inv, scan_addr, scan_crc;
 /* Saturation shows as codes near the divider's ceiling (docs/BOARD.md: 3798). */
 #define SATURATION_CODE 3700
 
+static uint8_t inputs_ok(void);
+static void step_expose(void);
+
 static void set_state(uint8_t s)
 {
     state = s;
@@ -265,27 +268,29 @@ static void step_nlsq(void)
    counter, a matrix, a position hit during the iterations) moves; a good one stays within
    VERIFY_PX. The result stays the one the iterations gave. */
 #define VERIFY_PX 0.02f
+
+static uint8_t moved(float a, float b)
+{
+    a -= b;
+    return !(a < VERIFY_PX && a > -VERIFY_PX);
+}
+
 static void step_verify(void)
 {
-    static __xdata float mx, my, rms, d;
+    static __xdata float kept[3];  /* mx1, my1, rms */
     static __xdata uint8_t it;
     uint8_t fault;
     if (dropped()) return;
-    mx = fit.mx1;
-    my = fit.my1;
-    rms = fit.rms;
+    memcpy(kept, &fit.mx1, sizeof(kept));
     it = fit.iterations;
     stage_begin(STAGE_NLSQ);
     fault = ss_nlsq_iterate(ss_image, bg, &derived, cfg.algo.tol_px, &fit);
     stage_end(STAGE_NLSQ);
-    d = fit.mx1 - mx;
-    if (fault == SS_OK && !(d < VERIFY_PX && d > -VERIFY_PX)) fault = FW_FAULT_CHECK;
-    d = fit.my1 - my;
-    if (fault == SS_OK && !(d < VERIFY_PX && d > -VERIFY_PX)) fault = FW_FAULT_CHECK;
-    if (fault == FW_FAULT_CHECK) check_errors++;
-    fit.mx1 = mx;
-    fit.my1 = my;
-    fit.rms = rms;
+    if (fault == SS_OK && (moved(fit.mx1, kept[0]) || moved(fit.my1, kept[1]))) {
+        fault = FW_FAULT_CHECK;
+        check_errors++;
+    }
+    memcpy(&fit.mx1, kept, sizeof(kept));
     fit.iterations = it;
     finish(fault);
 }

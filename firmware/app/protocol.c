@@ -19,8 +19,8 @@ __xdata uint16_t check_errors;
 __xdata uint8_t crc_requests;
 static __xdata uint16_t report_crc;
 
-/* Reply: header, data, CRC, SLIP-escaped on the fly. */
-static uint16_t tx_crc;
+/* Reply: header, data, CRC (CRC0, bit-reversed: CRC-16/MCRF4XX), SLIP-escaped on the fly.
+   Nothing else uses CRC0 while a reply is built. */
 
 /* One byte on the wire, SLIP-escaped. */
 static void tx_raw_escaped(uint8_t c)
@@ -39,14 +39,15 @@ static void tx_raw_escaped(uint8_t c)
 /* A packet byte: counted in the CRC, then sent. */
 static void tx_byte(uint8_t c)
 {
-    tx_crc = crc16_update(tx_crc, c);
+    CRC0FLIP = c;
+    CRC0IN = CRC0FLIP;
     tx_raw_escaped(c);
 }
 
 static void reply_begin(uint8_t code, uint8_t ack)
 {
     stage_begin(STAGE_PACKET);
-    tx_crc = 0xFFFF;
+    crc0_set(0xFFFF);
     uart_put(0xC0);
     tx_byte(last_src);
     tx_byte(NSP_ADDR);
@@ -68,7 +69,7 @@ static void reply_u16(uint16_t v)
 
 static void reply_end(void)
 {
-    uint16_t crc = tx_crc;
+    uint16_t crc = crc0_reflect(crc0_get());
     tx_raw_escaped(crc & 0xFF);
     tx_raw_escaped(crc >> 8);
     uart_put(0xC0);

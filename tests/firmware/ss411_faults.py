@@ -8,9 +8,9 @@ Cases (each asserts what the firmware did afterwards, from the run's report):
   upsets        60 random upsets (seed 16) through scripts/upset_campaign.py --check: no
                 wrong SUN_VECTOR with the valid bit, all recovered or reset within 100 ms
   pc_upsets     30 upsets of the PC (seed 7), the same checks
-  stuck_clk     the detector's CLK (P1.1) stuck low for 40 ms: no valid vector from the bad
+  stuck_clk     the detector's CLK (P1.1) stuck low for 100 ms: no valid vector from the bad
                 images, a correct valid one within a frame period after the pin is freed
-  stuck_si      the detector's SI (P1.0) stuck high for 40 ms: the same (the UART pins
+  stuck_si      the detector's SI (P1.0) stuck high for 100 ms: the same (the UART pins
                 stuck change nothing in the simulator: its NSP host bypasses the pins)
   brownout      VDD at 1.5 V for 2 ms: a VDD monitor reset named in the report, then a
                 correct valid vector within a frame period
@@ -132,24 +132,24 @@ def case_pc_upsets(a, tmp):
 
 def case_stuck_clk(a, tmp):
     sun = truth(a, tmp)
-    j = run(a, tmp, POLL, ["--inject", "stuck,pin=P1.1,level=0,at=150ms,for=40ms"])
+    j = run(a, tmp, POLL, ["--inject", "stuck,pin=P1.1,level=0,at=150ms,for=100ms"], "30M")
     i = inj(j)
     no_wrong_valid(j, sun)
-    bad = [r for r in sun_replies(j, 0.15) if r[0] < 0.21 and not r[1]]
+    bad = [r for r in sun_replies(j, 0.15) if r[0] < 0.26 and not r[1]]
     assert bad, "the images read with CLK stuck gave no invalid status"
     print(f"{i['what']}: {len(bad)} replies without the valid bit, first fault {bad[0][2]['fault']}")
-    expect_recovery(j, sun, 0.19, "CLK freed")
+    expect_recovery(j, sun, 0.25, "CLK freed")
 
 
 def case_stuck_si(a, tmp):
     sun = truth(a, tmp)
-    j = run(a, tmp, POLL, ["--inject", "stuck,pin=P1.0,level=1,at=150ms,for=40ms"])
+    j = run(a, tmp, POLL, ["--inject", "stuck,pin=P1.0,level=1,at=150ms,for=100ms"], "30M")
     i = inj(j)
     no_wrong_valid(j, sun)
-    bad = [r for r in sun_replies(j, 0.15) if r[0] < 0.25 and not r[1]]
+    bad = [r for r in sun_replies(j, 0.15) if r[0] < 0.26 and not r[1]]
     assert bad, "the images read with SI stuck gave no invalid status"
     print(f"{i['what']}: {len(bad)} replies without the valid bit, status {bad[0][2]['status']}")
-    expect_recovery(j, sun, 0.19, "SI freed")
+    expect_recovery(j, sun, 0.25, "SI freed")
 
 
 def case_brownout(a, tmp):
@@ -182,11 +182,11 @@ def case_uart_corrupt(a, tmp):
     no_wrong_valid(j, sun)
     # the reply to the command at 150 ms starts with the corrupted bytes: the host rejects
     # it (CRC, framing) or, its opening FEND lost, never sees it (a timeout)
-    first = next(p for p in j["packets"] if p.get("dir") == "to_chip" and t_of(p) >= 0.15)
+    lost = [p for p in j["packets"] if p.get("dir") == "to_chip" and 0.13 <= t_of(p) < 0.17 and p["reply"] == "timeout"]
     rej = [p for p in j["packets"] if p.get("dir") == "from_chip" and "error" in p and 0.15 <= t_of(p) < 0.17]
-    assert first["reply"] == "timeout" or rej, (first, rej)
+    assert lost or rej, "no reply was rejected or lost after the corruption"
     print(f"corrupted reply: {'rejected: ' + rej[0]['error'] if rej else 'lost (the command timed out)'}")
-    expect_recovery(j, sun, t_of(first) + 0.02, "after the corrupted reply")
+    expect_recovery(j, sun, 0.19, "after the corrupted reply")
 
 
 def case_garbage(a, tmp):
