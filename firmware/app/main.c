@@ -41,6 +41,7 @@ static __xdata ss_fit_t fit;
 #define ST_VERIFY 4
 static __xdata uint8_t state, state_inv;
 static __xdata uint8_t attempt, m_status;
+static __xdata uint8_t stale;           /* 1: the last measurement failed a check and was not reported */
 static __xdata int16_t temperature;
 
 /* The code's CRC: the reference taken at start-up (with its complement), and the slice
@@ -63,6 +64,7 @@ static __xdata uint16_t code_ref, code_ref_inv, scan_addr, scan_crc;
 
 static uint8_t inputs_ok(void);
 static void step_expose(void);
+static void finish(uint8_t fault);
 
 static void set_state(uint8_t s)
 {
@@ -141,12 +143,22 @@ static void finish(uint8_t fault)
         ss_optics(&cfg.algo, &derived, s0[3], s0[4], s1);
         diff = 0;
         for (k = 0; k < sizeof(s1); k++) diff |= ((__xdata uint8_t *)s0)[k] ^ ((__xdata uint8_t *)s1)[k];
-        if (diff || !(fit.rms < RMS_MAX) || !inputs_ok()) {
-            fault = FW_FAULT_CHECK;
-            check_errors++;
-        }
+        if (diff || !(fit.rms < RMS_MAX) || !inputs_ok()) fault = FW_FAULT_CHECK;
         if (fault != SS_OK) memset(s0, 0, sizeof(s0));
     }
+    if (fault == FW_FAULT_CHECK) {
+        /* A failed check: the measurement is made again at once and the last report
+           stands meanwhile, once; a second failure in a row is reported. */
+        check_errors++;
+        if (!stale) {
+            stale = 1;
+            sync_pending = 1;
+            set_state(ST_IDLE);
+            stage_end(STAGE_MEASUREMENT);
+            return;
+        }
+    }
+    stale = 0;
     memcpy(&report.x, s0, 12);
     memcpy(&report.m_x, s0 + 3, 8);
     report.status = (m_status & (uint8_t)~STATUS_VALID) | (fault == SS_OK ? STATUS_VALID : 0);
@@ -216,17 +228,15 @@ static uint8_t inputs_ok(void)
 }
 
 /* Before each step after the acquisition: a SYNC in continuous mode drops the measurement
-   in progress, and so does an input that no longer checks out (an upset since the
-   readout). The main loop starts the next measurement at once; the last report stands
-   meanwhile (it was checked when it was made). */
+   in progress; an input that no longer checks out (an upset since the readout) is a
+   failed check (finish: the measurement is made again at once). */
 static uint8_t dropped(void)
 {
     if (!inputs_ok()) {
-        check_errors++;
-        sync_pending = 1;
-    } else if (!(sync_pending && cfg.mode == MODE_CONTINUOUS)) {
-        return 0;
+        finish(FW_FAULT_CHECK);
+        return 1;
     }
+    if (!(sync_pending && cfg.mode == MODE_CONTINUOUS)) return 0;
     set_state(ST_IDLE);
     stage_end(STAGE_MEASUREMENT);
     return 1;
@@ -286,10 +296,7 @@ static void step_verify(void)
     stage_begin(STAGE_NLSQ);
     fault = ss_nlsq_iterate(ss_image, bg, &derived, cfg.algo.tol_px, &fit);
     stage_end(STAGE_NLSQ);
-    if (fault == SS_OK && (moved(fit.mx1, kept[0]) || moved(fit.my1, kept[1]))) {
-        fault = FW_FAULT_CHECK;
-        check_errors++;
-    }
+    if (fault == SS_OK && (moved(fit.mx1, kept[0]) || moved(fit.my1, kept[1]))) fault = FW_FAULT_CHECK;
     memcpy(&fit.mx1, kept, sizeof(kept));
     fit.iterations = it;
     finish(fault);

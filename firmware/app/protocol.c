@@ -259,11 +259,14 @@ static void cmd_patch(__xdata uint8_t *d, uint8_t n)
 
 void report_seal(void) { report_crc = crc16_xram((const __xdata uint8_t *)&report, sizeof(report)); }
 
-/* The report goes out as it was completed, or (when its CRC or the configuration's
-   does not check out) without a fix: never a changed vector with the valid bit. */
+/* The report goes out as it was completed, or (when its CRC does not check out) without
+   a fix: never a changed vector with the valid bit. The configuration is checked (and
+   reloaded when it fails) too; the report stands then, made and checked before the
+   configuration changed. */
 static void cmd_sun_vector(void)
 {
-    if (!config_check() || crc16_xram((const __xdata uint8_t *)&report, sizeof(report)) != report_crc) {
+    config_check();
+    if (crc16_xram((const __xdata uint8_t *)&report, sizeof(report)) != report_crc) {
         check_errors++;
         report.x = report.y = report.z = 0.0f;
         report.m_x = report.m_y = 0.0f;
