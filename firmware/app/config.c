@@ -65,7 +65,9 @@ uint8_t config_save(void)
 {
     const uint16_t n = sizeof(fw_config_t) - 2;
     config_seal();
+    flash_key = 0xA5;
     flash_erase_page(CONFIG_PAGE);
     flash_write(CONFIG_PAGE, (const __xdata uint8_t *)&cfg, sizeof(fw_config_t));
+    flash_key = 0;
     return crc16_flash(CONFIG_PAGE, n) == cfg.crc;
 }

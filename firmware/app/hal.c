@@ -223,7 +223,9 @@ __xdata uint8_t rx_buf[RX_MAX];
 volatile uint8_t rx_len, rx_ready;
 volatile uint16_t rx_errors, rx_bad_crc, rx_too_short;
 static uint8_t rx_pos, rx_esc, rx_bad, rx_sync;
-static __pdata uint16_t rx_crc;   /* CRC-16/MCRF4XX bit by bit (CRC0 belongs to the main loop) */
+static __pdata uint16_t rx_crc;   /* CRC-16/MCRF4XX four bits at a time (CRC0 belongs to the main loop) */
+static const __code uint16_t crc_nibble[16] = {0x0000, 0x1081, 0x2102, 0x3183, 0x4204, 0x5285, 0x6306, 0x7387,
+                                               0x8408, 0x9489, 0xA50A, 0xB58B, 0xC60C, 0xD68D, 0xE70E, 0xF78F};
 
 /* The receiver checks each frame's length and CRC as it arrives and keeps only good
    ones: a FEND ends a frame and opens the next, so a frame left unterminated (or any
@@ -269,17 +271,8 @@ void uart0_isr(void) __interrupt(4)
             if (rx_pos < RX_MAX) {
                 if (!rx_ready) rx_buf[rx_pos] = c;
                 rx_pos++;
-                {
-                    uint16_t r = rx_crc ^ c;
-                    uint8_t i = 8;
-                    do {
-                        if (r & 1)
-                            r = (r >> 1) ^ 0x8408;
-                        else
-                            r >>= 1;
-                    } while (--i);
-                    rx_crc = r;
-                }
+                rx_crc = (rx_crc >> 4) ^ crc_nibble[(rx_crc ^ c) & 15];
+                rx_crc = (rx_crc >> 4) ^ crc_nibble[(rx_crc ^ (c >> 4)) & 15];
             } else {
                 rx_bad = 1;  /* oversized */
             }
@@ -319,12 +312,15 @@ uint8_t uart_tx_idle(void) { return !tx_busy; }
 
 /* The erase stalls the CPU for 20 ms, longer than the watchdog's period: the watchdog is
    off across it and restarted (kicked) after it. */
+__xdata uint8_t flash_key;
+
 void flash_erase_page(uint16_t addr)
 {
     uint8_t ea = EA;
+    if (addr < 0x7000 || addr >= 0x7C00) return;   /* the patch area and the configuration page */
     wdt_off();
     EA = 0;
-    FLKEY = 0xA5;
+    FLKEY = flash_key;
     FLKEY = 0xF1;
     PSCTL = 0x03;           /* PSWE | PSEE */
     *(__xdata uint8_t *)addr = 0;
@@ -336,9 +332,10 @@ void flash_erase_page(uint16_t addr)
 void flash_write(uint16_t addr, const __xdata uint8_t *src, uint16_t n)
 {
     uint8_t ea = EA;
+    if (addr < 0x7000 || addr + n > 0x7C00) return;
     while (n--) {
         EA = 0;
-        FLKEY = 0xA5;
+        FLKEY = flash_key;
         FLKEY = 0xF1;
         PSCTL = 0x01;       /* PSWE */
         *(__xdata uint8_t *)addr = *src;

@@ -50,7 +50,12 @@ extern volatile uint8_t rx_ready;     /* a completed frame waits in rx_buf */
 extern volatile uint16_t rx_errors;   /* bad escapes, oversized frames, frames lost while busy */
 extern volatile uint16_t rx_bad_crc, rx_too_short;  /* frames dropped by the receiver */
 
-/* Flash (512-byte pages); interrupts are held off during each operation. */
+/* Flash (512-byte pages); interrupts are held off during each operation. Only the patch
+   area and the configuration page (0x7000-0x7BFF), and only while flash_key holds the
+   first key byte (0xA5): the caller sets it just before and clears it after, so that a
+   jump into these functions (an upset of the PC) erases nothing (a wrong key locks the
+   flash until reset). */
+extern __xdata uint8_t flash_key;
 void flash_erase_page(uint16_t addr);
 void flash_write(uint16_t addr, const __xdata uint8_t *src, uint16_t n);
 uint8_t flash_read(uint16_t addr);

@@ -44,8 +44,8 @@ static __xdata uint8_t attempt, m_status;
 static __xdata uint8_t stale;           /* 1: the last measurement failed a check and was not reported */
 static __xdata int16_t temperature;
 
-/* The code's CRC: the reference taken at start-up (with its complement), and the slice
-   scan that checks it again. */
+/* The code's CRC: the reference (with its complement) from the first complete scan after
+   reset, and the slice scan that checks it again. */
 #define CODE_END PATCH_FIRST
 #define SLICE 256u
 #define SLICE_FAST 2048u
@@ -63,8 +63,13 @@ static __xdata uint16_t code_ref, code_ref_inv, scan_addr, scan_crc;
 #define SATURATION_CODE 3700
 
 static uint8_t inputs_ok(void);
-static void step_expose(void);
+static uint8_t step_expose(void);
 static void finish(uint8_t fault);
+
+/* What a step returns when the measurement goes on (or was dropped); else its fault, and
+   the main loop finishes the measurement with it (finish() called from the main loop
+   itself keeps the stack within its budget). */
+#define GOING_ON 0xFF
 
 static void set_state(uint8_t s)
 {
@@ -175,7 +180,7 @@ static void finish(uint8_t fault)
 }
 
 /* The measurement's steps, one per main-loop pass. */
-static void measure_start(void)
+static uint8_t measure_start(void)
 {
     config_check();
     stage_begin(STAGE_MEASUREMENT);
@@ -185,7 +190,7 @@ static void measure_start(void)
     if (cfg.exposure_us) ss_exposure_us = cfg.exposure_us;
     set_state(ST_EXPOSE);
     det_start(ss_exposure_us);
-    if (!det_left()) step_expose();
+    return det_left() ? GOING_ON : step_expose();
 }
 
 /* The readout (waiting for the rest of the exposure), then the next exposure at once
@@ -193,7 +198,7 @@ static void measure_start(void)
    here within 1 ms of an exposure's end, skipping the rest of its pass, so an exposure
    lasts what it should. The longest such pass: a 1 ms wait, then four readouts (1.4 ms
    each) and three exposures of at most 0.25 ms, about 7.4 ms. */
-static void step_expose(void)
+static uint8_t step_expose(void)
 {
     uint8_t fault;
     for (;;) {
@@ -201,7 +206,7 @@ static void step_expose(void)
         fault = exposure_next();
         if (fault != AGAIN) break;
         det_start(ss_exposure_us);
-        if (det_left()) return;
+        if (det_left()) return GOING_ON;
     }
     image_crc = det_crc;
     top_inv = ~top;
@@ -212,11 +217,9 @@ static void step_expose(void)
     fit.iterations = 0;
     fit.rms = 0.0f;
     assign.type = 255;
-    if (fault != SS_OK) {
-        finish(fault);
-        return;
-    }
+    if (fault != SS_OK) return fault;
     set_state(ST_SEGMENT);
+    return GOING_ON;
 }
 
 /* The inputs of the steps: the image as read (its CRC), the dark level and the peak (their
@@ -229,23 +232,21 @@ static uint8_t inputs_ok(void)
 
 /* Before each step after the acquisition: a SYNC in continuous mode drops the measurement
    in progress; an input that no longer checks out (an upset since the readout) is a
-   failed check (finish: the measurement is made again at once). */
+   failed check (finish: the measurement is made again at once). SS_OK: go on; else what
+   the step returns. */
 static uint8_t dropped(void)
 {
-    if (!inputs_ok()) {
-        finish(FW_FAULT_CHECK);
-        return 1;
-    }
-    if (!(sync_pending && cfg.mode == MODE_CONTINUOUS)) return 0;
+    if (!inputs_ok()) return FW_FAULT_CHECK;
+    if (!(sync_pending && cfg.mode == MODE_CONTINUOUS)) return SS_OK;
     set_state(ST_IDLE);
     stage_end(STAGE_MEASUREMENT);
-    return 1;
+    return GOING_ON;
 }
 
-static void step_segment(void)
+static uint8_t step_segment(void)
 {
-    uint8_t fault;
-    if (dropped()) return;
+    uint8_t fault = dropped();
+    if (fault != SS_OK) return fault;
     stage_begin(STAGE_SEGMENTATION);
     ss_segment(ss_image, bg, top, cfg.algo.peak_pct, cfg.algo.dip_pct, &peaks);
     stage_end(STAGE_SEGMENTATION);
@@ -255,23 +256,22 @@ static void step_segment(void)
     stage_end(STAGE_ASSIGNMENT);
     if (fault != SS_OK) {
         assign.type = 255;
-        finish(fault);
-        return;
+        return fault;
     }
     set_state(ST_NLSQ);
+    return GOING_ON;
 }
 
-static void step_nlsq(void)
+static uint8_t step_nlsq(void)
 {
-    uint8_t fault;
-    if (dropped()) return;
+    uint8_t fault = dropped();
+    if (fault != SS_OK) return fault;
     stage_begin(STAGE_NLSQ);
     fault = ss_nlsq_iterate(ss_image, bg, &derived, cfg.algo.tol_px, &fit);
     stage_end(STAGE_NLSQ);
-    if (fault != SS_OK)
-        finish(fault);
-    else if (fit.converged || fit.iterations >= cfg.algo.max_iter)
-        set_state(ST_VERIFY);
+    if (fault != SS_OK) return fault;
+    if (fit.converged || fit.iterations >= cfg.algo.max_iter) set_state(ST_VERIFY);
+    return GOING_ON;
 }
 
 /* One more iteration from the result: a fit that an upset pushed somewhere else (a
@@ -285,12 +285,12 @@ static uint8_t moved(float a, float b)
     return !(a < VERIFY_PX && a > -VERIFY_PX);
 }
 
-static void step_verify(void)
+static uint8_t step_verify(void)
 {
     static __xdata float kept[3];  /* mx1, my1, rms */
     static __xdata uint8_t it;
-    uint8_t fault;
-    if (dropped()) return;
+    uint8_t fault = dropped();
+    if (fault != SS_OK) return fault;
     memcpy(kept, &fit.mx1, sizeof(kept));
     it = fit.iterations;
     stage_begin(STAGE_NLSQ);
@@ -299,14 +299,15 @@ static void step_verify(void)
     if (fault == SS_OK && (moved(fit.mx1, kept[0]) || moved(fit.my1, kept[1]))) fault = FW_FAULT_CHECK;
     memcpy(&fit.mx1, kept, sizeof(kept));
     fit.iterations = it;
-    finish(fault);
+    return fault;
 }
 
 /* One slice of the code's CRC (a bigger one while a CRC command waits): at the end of
    the area the CRC command's reply, and a reset if the code differs from start-up. */
 static void code_check_step(void)
 {
-    uint16_t n = crc_requests ? SLICE_FAST : SLICE;
+    static __xdata uint16_t n;
+    n = crc_requests ? SLICE_FAST : SLICE;
     if (scan_addr >= CODE_END) scan_addr = 0;   /* an upset of the scan itself */
     if (n > CODE_END - scan_addr) n = CODE_END - scan_addr;
     scan_crc = crc0_flash_run(scan_addr ? scan_crc : 0xFFFF, scan_addr, n);
@@ -319,8 +320,8 @@ static void code_check_step(void)
         nsp_reply_crc(n);
     }
     if (code_ref != (uint16_t)~code_ref_inv) {
-        /* the reference itself was hit: the code was checked at start-up, keep this one */
-        check_errors++;
+        /* no reference yet (the first scan after reset: both 0), or an upset of it */
+        if (code_ref_inv) check_errors++;
         code_ref = n;
         code_ref_inv = ~n;
     } else if (n != code_ref) {
@@ -330,10 +331,9 @@ static void code_check_step(void)
 
 void main(void)
 {
+    uint8_t r;
     hal_init();
     config_load();
-    code_ref = crc16_flash(0, CODE_END);
-    code_ref_inv = ~code_ref;
     report.fault = SS_FAULT_DARK;
     report.image_type = 255;
     report_seal();
@@ -342,35 +342,33 @@ void main(void)
     det_flush();
     for (;;) {
         /* The only place the watchdog is kicked. A pass serves a command or does a step
-           of the measurement, not both: the longest pass is the last NLSQ iteration with
-           the optics and the checks (about 8.2 ms), or a PATCH (7 ms); hal.h, WDT_CPL5. */
+           of the measurement, not both: the longest pass is the verifying NLSQ iteration
+           with the optics and the checks (8.3 ms), or a PATCH (7 ms); hal.h, WDT_CPL5. */
         wdt_kick();
         hal_refresh();
         if (state != (uint8_t)~state_inv) sw_reset();
         if (state == ST_EXPOSE && det_left() < 4) {
-            step_expose();
-            continue;
+            r = step_expose();
+        } else {
+            /* the code scan runs while measuring (in MODE 0 the CPU idles otherwise) */
+            if (state | crc_requests | cfg.mode) code_check_step();   /* ST_IDLE 0, MODE_CONTINUOUS 1 */
+            if (nsp_poll() || state == ST_EXPOSE) continue;
+            if (crc_requests) continue;  /* the CRC reply first: a few ms */
+            if (state == ST_SEGMENT)
+                r = step_segment();
+            else if (state == ST_NLSQ)
+                r = step_nlsq();
+            else if (state == ST_VERIFY)
+                r = step_verify();
+            else if (cfg.mode == MODE_CONTINUOUS || sync_pending) {
+                sync_pending = 0;
+                r = measure_start();
+            } else
+                goto idle;
         }
-        code_check_step();
-        if (nsp_poll() || state == ST_EXPOSE) continue;
-        if (crc_requests) continue;  /* the CRC reply first: a few ms */
-        if (state == ST_SEGMENT) {
-            step_segment();
-            continue;
-        }
-        if (state == ST_NLSQ) {
-            step_nlsq();
-            continue;
-        }
-        if (state == ST_VERIFY) {
-            step_verify();
-            continue;
-        }
-        if (cfg.mode == MODE_CONTINUOUS || sync_pending) {
-            sync_pending = 0;
-            measure_start();
-            continue;
-        }
+        if (r != GOING_ON) finish(r);
+        continue;
+    idle:;
         /* Nothing to do until a byte arrives: PCON idle stops the CPU clock (the
            peripherals run) until an interrupt; the watchdog is off meanwhile (the next
            pass restarts it). With interrupts off, nothing can slip in between the test

@@ -246,8 +246,10 @@ static void cmd_patch(__xdata uint8_t *d, uint8_t n)
         nack(0x0B, NACK_ADDRESS);
         return;
     }
+    flash_key = 0xA5;
     if ((addr & 0x1FF) == 0) flash_erase_page(addr);
     flash_write(addr, d + 2, len);
+    flash_key = 0;
     if (crc16_flash(addr, len) != crc) {
         nack(0x0B, NACK_FLASH);
         return;
