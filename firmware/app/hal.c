@@ -377,6 +377,23 @@ void hal_refresh(void)
     EIE1 = 0;
     EIE2 = 0;
     IE = 0x90;              /* EA, ES0 */
+    /* A transmitter whose chain stopped (a TI0 lost to an upset of the baud timer or of
+       the UART code) would fill the ring and stall the main loop: when the ring has not
+       moved for 2 ms (a byte takes 87 us; PCA0H counts 62.7 us while the watchdog runs),
+       TI0 restarts it. */
+    {
+        static __xdata uint8_t tail_seen, moved_at;
+        uint8_t now;
+        now = PCA0L;        /* latches PCA0H */
+        now = PCA0H;
+        if (!tx_busy || tx_tail != tail_seen) {
+            tail_seen = tx_tail;
+            moved_at = now;
+        } else if ((uint8_t)(now - moved_at) > 32) {
+            moved_at = now;
+            TI0 = 1;
+        }
+    }
 }
 
 /* ---- Watchdog and reset ----------------------------------------------------- */
