@@ -26,6 +26,17 @@ def line_of(path, text):
     raise SystemExit(f"{path}: no line with {text!r}")
 
 
+def enclosing_function(path, line):
+    """The name of the C function whose definition starts last before LINE (a definition
+    starts in column 0: `type name(...)`)."""
+    lines = open(path).read().split("\n")[:line]
+    for text in reversed(lines):
+        m = re.match(r"^(?:static\s+)?[A-Za-z_][\w\s\*]*?\b([A-Za-z_]\w*)\s*\(", text)
+        if m and not text.rstrip().endswith(";"):
+            return m.group(1)
+    raise SystemExit(f"{path}: no function around line {line}")
+
+
 def main():
     iss, src, image, objdir = (os.path.abspath(p) for p in sys.argv[1:5])
     if not shutil.which("sdcdb") or not shutil.which("cc"):
@@ -61,6 +72,7 @@ def main():
         app = os.path.join(src, "firmware", "app")
         bgd_line = line_of(os.path.join(algo, "ss411.c"), "    bgd = bg;")
         seg_call = line_of(os.path.join(app, "main.c"), "ss_segment(ss_image")
+        caller = enclosing_function(os.path.join(app, "main.c"), seg_call)
         server = subprocess.Popen([iss, "debug", "--sdcdb-server", "--board", "--max-cycles", "300000000"], cwd=d,
                                   stderr=subprocess.PIPE, text=True)
         ready = server.stderr.readline()
@@ -80,9 +92,9 @@ def main():
         check("$1 = 1\n" in out + "\n", "print frame_counter (XDATA) is 1 at the first segmentation")
         check(f"Breakpoint 2, ss_segment() at ss411.c:{bgd_line}" in out, "continue stops on the C line")
         w = re.findall(r"^(?:\(sdcdb\) )?#(\d) 0x[0-9A-F]{4} <([A-Za-z_0-9]+)[^>]*> (\S+):(\d+)$", out, re.M)
-        check(len(w) == 3 and [x[1] for x in w] == ["ss_segment", "measure", "main"] and w[0][2] == "ss411.c" and
+        check(len(w) == 3 and [x[1] for x in w] == ["ss_segment", caller, "main"] and w[0][2] == "ss411.c" and
               w[1][2] == "main.c" and int(w[1][3]) == seg_call,
-              f"! where: ss_segment called from measure (main.c:{seg_call}), from main ({w})")
+              f"! where: ss_segment called from {caller} (main.c:{seg_call}), from main ({w})")
         check(re.search(rf"^{bgd_line + 1}\s", out, re.M) is not None, f"next goes to line {bgd_line + 1}")
         check("$2 = 2\n" in out + "\n", "after two continues (the next frame's two breakpoints) frame_counter is 2")
         pk = re.search(r"UART0 packet, (\d+) bytes:((?: [0-9a-f]{2})+); PC 0x[0-9a-f]{4}", out)
