@@ -89,6 +89,11 @@ if(ISS8051_BUILD_FIRMWARE)
            COMMAND ${Python3_EXECUTABLE} ${_stray} --glint 0.5 --seed 1 --min-valid-stray 0.5 --max-wrong-stray 0)
   add_test(NAME ss411_stray_albedo
            COMMAND ${Python3_EXECUTABLE} ${_stray} --albedo 0.3 --seed 1 --min-valid-all 1.0 --max-error-all 1.0)
+  # Every firmware image (asm, C, library multiply; spinning) on 20 frames: no reset, every
+  # reply a valid fix (the watchdog period must cover the slowest image's longest pass).
+  add_test(NAME ss411_variants
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/firmware/variants_test.py $<TARGET_FILE:iss8051>
+                   ${PROJECT_BINARY_DIR}/firmware ${PROJECT_SOURCE_DIR}/traces/regression_800.frames)
   # The host reference with no fix to compare: no error figures, not a mean of 0.
   add_test(NAME ss411_ref_no_fix
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/firmware/ss411_ref_nofix_test.py $<TARGET_FILE:ss411_ref>

@@ -62,7 +62,7 @@ uint8_t flash_read(uint16_t addr);
 
 /* Watchdog: PCA0 module 5 at SYSCLK / 12, about WDT_CPL5 x 62.7 us after each kick.
    wdt_kick (re)starts it when it is off; only the main loop kicks it. */
-#define WDT_CPL5 160         /* 10.0-10.1 ms: the longest main-loop pass is 8.2 ms (docs/RELIABILITY.md) */
+#define WDT_CPL5 208         /* 13.0-13.1 ms: the longest main-loop pass is 8.3 ms with the asm multiply and between 10.5 and 11.0 ms with the project's C one (docs/RELIABILITY.md) */
 void wdt_kick(void);
 void wdt_off(void);
 /* Software reset (after the queued reply has gone out). */

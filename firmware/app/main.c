@@ -343,7 +343,8 @@ void main(void)
     for (;;) {
         /* The only place the watchdog is kicked. A pass serves a command or does a step
            of the measurement, not both: the longest pass is the verifying NLSQ iteration
-           with the optics and the checks (8.3 ms), or a PATCH (7 ms); hal.h, WDT_CPL5. */
+           with the optics and the checks (8.3 ms with the asm multiply, 10.5-11.0 ms with the
+           C one), or a PATCH (7 ms); hal.h, WDT_CPL5. */
         wdt_kick();
         hal_refresh();
         if (state != (uint8_t)~state_inv) sw_reset();
