@@ -359,8 +359,9 @@ def main(argv=None):
     if fw:
         plain, prof = fw[0][1], fw[1][1]
         print("firmware: --profile runs at %.1f%% of the unprofiled speed (%.2f vs %.2f M instr/s); "
-              "800 frames: %.2f s process wall unprofiled" % (100.0 * prof["mips"] / plain["mips"], prof["mips"],
-                                                                plain["mips"], plain["wall_seconds"]))
+              "%.0f frames (%.2f simulated s) of the frame file: %.2f s process wall unprofiled"
+              % (100.0 * prof["mips"] / plain["mips"], prof["mips"], plain["mips"],
+                 args.fw_max_cycles / 49e6 / args.frame_period, args.fw_max_cycles / 49e6, plain["wall_seconds"]))
     empty = None
     if startup is not None:
         startup, empty = startup
