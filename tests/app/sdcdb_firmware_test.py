@@ -13,10 +13,11 @@ usage: sdcdb_firmware_test.py ISS8051 SOURCE_DIR IMAGE.ihx OBJ_DIR"""
 import os
 import re
 import shutil
-import socket
-import subprocess
 import sys
 import tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import sdcdb_fixture  # noqa: E402
 
 
 def line_of(path, text):
@@ -39,50 +40,29 @@ def enclosing_function(path, line):
 
 def main():
     iss, src, image, objdir = (os.path.abspath(p) for p in sys.argv[1:5])
-    if not shutil.which("sdcdb") or not shutil.which("cc"):
-        print("sdcdb or cc not found")
+    why = sdcdb_fixture.skip_reason()
+    if why:
+        print(why)
         return 77
-    s = socket.socket()
-    s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    try:
-        s.bind(("127.0.0.1", 9756))
-    except OSError:
-        print("port 9756 is in use")
-        return 77
-    finally:
-        s.close()
-    failures = []
-
-    def check(cond, what):
-        print(("ok   " if cond else "FAIL ") + what)
-        if not cond:
-            failures.append(what)
-
+    check = sdcdb_fixture.Checks()
     d = tempfile.mkdtemp(prefix="iss8051_sdcdb_fw_")
     server = None
     try:
         stem = os.path.splitext(os.path.basename(image))[0]
         shutil.copy(image, os.path.join(d, stem + ".ihx"))
-        cdb = os.path.splitext(image)[0] + ".cdb"
-        text = open(cdb).read()
-        open(os.path.join(d, stem + ".cdb"), "w").write(re.sub(r"\$([0-9]+)_[0-9]+\$", r"$\1$", text))
-        subprocess.run(["cc", "-shared", "-fPIC", "-o", os.path.join(d, "shim.so"),
-                        os.path.join(src, "tests", "data", "sdcdb_blocking_socket.c"), "-ldl"], check=True)
+        sdcdb_fixture.rewrite_cdb(os.path.splitext(image)[0] + ".cdb", os.path.join(d, stem + ".cdb"))
+        shim = sdcdb_fixture.build_shim(src, d)
         algo = os.path.join(src, "firmware", "algo")
         app = os.path.join(src, "firmware", "app")
         bgd_line = line_of(os.path.join(algo, "ss411.c"), "    bgd = bg;")
         seg_call = line_of(os.path.join(app, "main.c"), "ss_segment(ss_image")
         caller = enclosing_function(os.path.join(app, "main.c"), seg_call)
-        server = subprocess.Popen([iss, "debug", "--sdcdb-server", "--board", "--max-cycles", "300000000"], cwd=d,
-                                  stderr=subprocess.PIPE, text=True)
-        ready = server.stderr.readline()
+        server, ready = sdcdb_fixture.start_server(iss, d, ["--board", "--max-cycles", "300000000"])
         check("sdcdb server on 127.0.0.1:9756" in ready, f"the server listens ({ready.strip()})")
         cmds = (f"break ss_segment\nbreak ss411.c:{bgd_line}\nrun\nprint frame_counter\ncont\n"
                 "! where\nnext\ncont\ncont\nprint frame_counter\n! uart\nquit\n")
-        env = dict(os.environ, LD_PRELOAD=os.path.join(d, "shim.so"))
-        r = subprocess.run(["sdcdb", f"--directory={app}:{algo}:{objdir}", stem], cwd=d, input=cmds,
-                           capture_output=True, text=True, env=env, timeout=100)
-        out = "\n".join(l for l in (r.stdout + r.stderr).splitlines() if "callStack" not in l)
+        out = sdcdb_fixture.run_sdcdb([f"--directory={app}:{algo}:{objdir}", stem], d, cmds, shim, 100)
+        out = "\n".join(l for l in out.splitlines() if "callStack" not in l)
         print(out)
         check(re.search(r"Breakpoint 1 at 0x[0-9a-f]+: file ss411\.c, line \d+\.", out) is not None,
               "a breakpoint on a function of another module than main's")
@@ -100,14 +80,10 @@ def main():
         pk = re.search(r"UART0 packet, (\d+) bytes:((?: [0-9a-f]{2})+); PC 0x[0-9a-f]{4}", out)
         check(pk is not None and pk.group(2).split()[:2] == ["11", "40"] and int(pk.group(1)) == len(pk.group(2).split()),
               f"! uart: the firmware's next NSP packet, a reply to the host ({pk.group(0) if pk else None})")
-        server.wait(timeout=10)
-        check(server.returncode == 0, f"the server ends with the session (status {server.returncode})")
+        check.server_ended(server)
     finally:
-        if server and server.poll() is None:
-            server.kill()
-        shutil.rmtree(d, ignore_errors=True)
-    print(f"{len(failures)} failures")
-    return 1 if failures else 0
+        sdcdb_fixture.stop(server, d)
+    return check.status()
 
 
 if __name__ == "__main__":
