@@ -152,26 +152,27 @@ def case_stuck_si(a, tmp):
     expect_recovery(j, sun, 0.25, "SI freed")
 
 
-def case_brownout(a, tmp):
+def reset_case(a, tmp, spec, cause, latest_s, what):
+    """An injection at 150 ms that must reset the chip with CAUSE by LATEST_S, no wrong
+    valid vector meanwhile, then valid fixes again."""
     sun = truth(a, tmp)
-    j = run(a, tmp, POLL, ["--inject", "brownout,at=150ms,volts=1.5,for=2ms"])
+    j = run(a, tmp, POLL, ["--inject", spec])
     inj(j)
     no_wrong_valid(j, sun)
     r = resets(j)
+    assert r and r[0][1] == cause and 0.15 <= r[0][0] <= latest_s, r
+    print(f"{what}: reset '{r[0][1]}' at {r[0][0]:.4f} s")
+    return j, sun
+
+
+def case_brownout(a, tmp):
     # the VDD monitor holds the chip in reset while VDD is low: RSTSRC.PORSF, "power_on"
-    assert r and r[0][1] == "power_on" and 0.15 <= r[0][0] <= 0.152, r
-    print(f"brown-out: reset '{r[0][1]}' at {r[0][0]:.4f} s")
+    j, sun = reset_case(a, tmp, "brownout,at=150ms,volts=1.5,for=2ms", "power_on", 0.152, "brown-out")
     expect_recovery(j, sun, 0.152, "after the brown-out")
 
 
 def case_clkmul_loss(a, tmp):
-    sun = truth(a, tmp)
-    j = run(a, tmp, POLL, ["--inject", "clkmul-loss,at=150ms"])
-    inj(j)
-    no_wrong_valid(j, sun)
-    r = resets(j)
-    assert r and r[0][1] == "missing_clock" and 0.15 <= r[0][0] <= 0.151, r
-    print(f"clock multiplier lost: reset '{r[0][1]}' at {r[0][0]:.4f} s")
+    j, sun = reset_case(a, tmp, "clkmul-loss,at=150ms", "missing_clock", 0.151, "clock multiplier lost")
     expect_recovery(j, sun, 0.15, "after the clock loss")
 
 
