@@ -12,6 +12,7 @@ add_subdirectory(host)
 if(ISS8051_BUILD_FIRMWARE)
 # ---- The firmware images (SDCC 4.2, medium model: firmware/README.md) -------------
 #   ss411_asm.ihx   with the hand-written float multiply (asm/fsmul.asm)
+#   ss411_faithful.ihx  with the faithfully rounded hand-written multiply (asm/fsmulf.asm)
 #   ss411_c.ihx     with the project's C float multiply (firmware/float/fsmul.c)
 #   ss411_lib.ihx   with SDCC's library multiply (the paper's "C library" row)
 #   ss411_spin.ihx  as ss411_asm.ihx, but spinning instead of PCON idle between
@@ -69,6 +70,15 @@ add_custom_command(
   WORKING_DIRECTORY ${SS411_OBJ_DIR}
   COMMENT "sdas8051: asm/fsmul.asm"
   VERBATIM)
+set(FSMULF_ASM_REL ${SS411_OBJ_DIR}/fsmulf_asm.rel)
+add_custom_command(
+  OUTPUT ${FSMULF_ASM_REL}
+  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/asm/fsmulf.asm ${SS411_OBJ_DIR}/fsmulf_asm.asm
+  COMMAND ${SDAS8051} -plosgff ${SS411_OBJ_DIR}/fsmulf_asm.rel ${SS411_OBJ_DIR}/fsmulf_asm.asm
+  DEPENDS ${PROJECT_SOURCE_DIR}/asm/fsmulf.asm
+  WORKING_DIRECTORY ${SS411_OBJ_DIR}
+  COMMENT "sdas8051: asm/fsmulf.asm"
+  VERBATIM)
 set(FSMUL_C_REL ${SS411_OBJ_DIR}/fsmul_c.rel)
 add_custom_command(
   OUTPUT ${FSMUL_C_REL}
@@ -78,12 +88,14 @@ add_custom_command(
   COMMENT "SDCC: float/fsmul.c"
   VERBATIM)
 set(SS411_IMAGES)
-foreach(variant asm c lib spin)
+foreach(variant asm c lib spin faithful)
   set(dir ${CMAKE_CURRENT_BINARY_DIR}/${variant})
   file(MAKE_DIRECTORY ${dir})
   set(ihx ${dir}/ss411_${variant}.ihx)
   if(variant STREQUAL "asm" OR variant STREQUAL "spin")
     set(fsmul ${FSMUL_ASM_REL})
+  elseif(variant STREQUAL "faithful")
+    set(fsmul ${FSMULF_ASM_REL})
   elseif(variant STREQUAL "c")
     set(fsmul ${FSMUL_C_REL})
   else()
@@ -109,6 +121,7 @@ add_custom_target(ss411_firmware ALL DEPENDS ${SS411_IMAGES})
 set(SS411_ASM_IHX ${CMAKE_CURRENT_BINARY_DIR}/asm/ss411_asm.ihx PARENT_SCOPE)
 set(SS411_C_IHX ${CMAKE_CURRENT_BINARY_DIR}/c/ss411_c.ihx PARENT_SCOPE)
 set(SS411_LIB_IHX ${CMAKE_CURRENT_BINARY_DIR}/lib/ss411_lib.ihx PARENT_SCOPE)
+set(SS411_FAITHFUL_IHX ${CMAKE_CURRENT_BINARY_DIR}/faithful/ss411_faithful.ihx PARENT_SCOPE)
 endif()
 
 # Off-line fitting of the rational peak model (eq. 18) to the board's simulated line.

@@ -93,6 +93,12 @@ if(ISS8051_BUILD_FIRMWARE)
                    --iss $<TARGET_FILE:iss8051> --ref $<TARGET_FILE:ss411_ref>
                    --image ${SS411_ASM_IHX} --frames ${PROJECT_SOURCE_DIR}/traces/regression_800.frames)
   set_tests_properties(ss411_regression PROPERTIES TIMEOUT 900)
+  # The same with the faithfully rounded multiply (asm/fsmulf.asm): still within 0.001 deg.
+  add_test(NAME ss411_regression_faithful
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/firmware/ss411_regression.py
+                   --iss $<TARGET_FILE:iss8051> --ref $<TARGET_FILE:ss411_ref>
+                   --image ${SS411_FAITHFUL_IHX} --frames ${PROJECT_SOURCE_DIR}/traces/regression_800.frames)
+  set_tests_properties(ss411_regression_faithful PROPERTIES TIMEOUT 900)
   # Stray light (issue 12 item 6), short sets generated at test time from fixed seeds:
   # 24 glint frames (firmware and host reference agree; the host's stray-light assignment
   # fixes at least half with no wrong fix) and 24 albedo frames (every chain fixes all

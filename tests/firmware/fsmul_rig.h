@@ -1,9 +1,9 @@
 // The float-multiply rig shared by tests/firmware/fsmul_test.cpp and
 // bench/fsmul_bench.cpp: builds a firmware-like SDCC program around one implementation
-// of ___fsmul (the hand-written asm/fsmul.asm, the C firmware/float/fsmul.c, or SDCC's
-// own library routine), runs it on the simulated C8051F411 and calls ___fsmul exactly
+// of ___fsmul (the hand-written asm/fsmul.asm or its faithfully rounded asm/fsmulf.asm,
+// the C firmware/float/fsmul.c, or SDCC's own library routine), runs it on the simulated C8051F411 and calls ___fsmul exactly
 // as SDCC-compiled code does, measuring the SYSCLK cycles of every call. Also the
-// reference model of the implementations' contract, and operand generators.
+// reference models of the implementations' contracts, and operand generators.
 #pragma once
 
 #include <array>
@@ -27,11 +27,12 @@
 
 namespace iss::fsmul {
 
-enum class Impl { Asm, C, SdccLibrary };
+enum class Impl { Asm, AsmFaithful, C, SdccLibrary };
 
 inline const char* to_string(Impl i) {
     switch (i) {
     case Impl::Asm: return "asm/fsmul.asm";
+    case Impl::AsmFaithful: return "asm/fsmulf.asm (faithful)";
     case Impl::C: return "firmware/float/fsmul.c";
     case Impl::SdccLibrary: return "SDCC 4.2 library";
     }
@@ -124,8 +125,9 @@ inline Build build(Impl impl, const std::string& source_dir, const std::string& 
     const std::string flags = kSdccFlags;
     std::string objs = "harness.rel";
     detail::sh(cd + "sdcc " + flags + " -c harness.c", d / "cc.log");
-    if (impl == Impl::Asm) {
-        const std::string src = override_source.empty() ? source_dir + "/asm/fsmul.asm" : override_source;
+    if (impl == Impl::Asm || impl == Impl::AsmFaithful) {
+        const std::string def = impl == Impl::Asm ? "/asm/fsmul.asm" : "/asm/fsmulf.asm";
+        const std::string src = override_source.empty() ? source_dir + def : override_source;
         detail::sh(cd + "sdas8051 -plosgff -o fsmul.rel " + src, d / "as.log");
         objs += " fsmul.rel";
     } else if (impl == Impl::C) {
@@ -282,6 +284,70 @@ inline uint32_t reference(uint32_t a, uint32_t b) {
     if (e <= 0) return sign;
     if (e >= 255) return sign | kInf;
     return sign | static_cast<uint32_t>(e) << 23 | (static_cast<uint32_t>(m) & kMantissa);
+}
+
+// The faithfully rounded asm/fsmulf.asm, bit by bit: a2*b2 >= 0x8000 takes the sum S of
+// the seven byte products of weight 2^16 and up (a1*b0 by its high byte only) plus 0xFF,
+// in units of 2^16, and truncates it to S >> 8; otherwise S also gets the high byte of
+// a0*b1, the constant is 2, and S is truncated to S >> 8 or S >> 7 as S >= 2^31 or not.
+// Zeros, the exponent range and garbage operands as reference().
+inline uint32_t reference_faithful(uint32_t a, uint32_t b) {
+    const uint32_t sign = (a ^ b) & kSign;
+    const int ea = exponent_of(a), eb = exponent_of(b);
+    if (ea == 0 || eb == 0) return sign;
+    const uint32_t ma = (a & kMantissa) | kHidden, mb = (b & kMantissa) | kHidden;
+    auto byte = [](uint32_t m, int i) { return (m >> (8 * i)) & 0xFFu; };
+    auto p = [&](int i, int j) { return byte(ma, i) * byte(mb, j); };
+    uint64_t s = (static_cast<uint64_t>(p(2, 2)) << 16) + (static_cast<uint64_t>(p(1, 2) + p(2, 1)) << 8) + p(0, 2) +
+                 p(2, 0) + p(1, 1) + (p(1, 0) >> 8);
+    int e = ea + eb - kBias;
+    uint64_t m;
+    if (p(2, 2) >= 0x8000) {
+        m = (s + 0xFF) >> 8;
+        ++e;
+    } else {
+        s += (p(0, 1) >> 8) + 2;
+        if (s >> 31) {
+            m = s >> 8;
+            ++e;
+        } else {
+            m = s >> 7;
+        }
+    }
+    if (e <= 0) return sign;
+    if (e >= 255) return sign | kInf;
+    return sign | static_cast<uint32_t>(e) << 23 | (static_cast<uint32_t>(m) & kMantissa);
+}
+
+// Whether r is a faithful rounding of a x b under the contract: one of the two 24-bit
+// values that bracket the exact product (the product itself if it has 24 bits), with
+// the exponent unbounded, then below 2^-126 a signed zero and from 2^128 a signed
+// infinity; zeros and garbage operands as reference().
+inline bool is_faithful(uint32_t a, uint32_t b, uint32_t r) {
+    const uint32_t sign = (a ^ b) & kSign;
+    const int ea = exponent_of(a), eb = exponent_of(b);
+    if (ea == 0 || eb == 0) return r == sign;
+    const uint64_t p = static_cast<uint64_t>((a & kMantissa) | kHidden) * ((b & kMantissa) | kHidden);
+    int e = ea + eb - kBias;
+    const int shift = (p >> 47) ? 24 : 23;
+    if (shift == 24) ++e;
+    const uint64_t lo = p >> shift;
+    const bool exact = (p & ((uint64_t{1} << shift) - 1)) == 0;
+    auto pack = [&](uint64_t m, int ex) -> uint32_t {
+        if (m >> 24) {
+            m >>= 1;
+            ++ex;
+        }
+        if (ex <= 0) return sign;
+        if (ex >= 255) return sign | kInf;
+        return sign | static_cast<uint32_t>(ex) << 23 | (static_cast<uint32_t>(m) & kMantissa);
+    };
+    return r == pack(lo, e) || (!exact && r == pack(lo + 1, e));
+}
+
+// The model an implementation is checked against, bit by bit.
+inline uint32_t model(Impl impl, uint32_t a, uint32_t b) {
+    return impl == Impl::AsmFaithful ? reference_faithful(a, b) : reference(a, b);
 }
 
 // ---- operands

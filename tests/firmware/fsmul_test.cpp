@@ -251,6 +251,88 @@ TEST(FsmulReference, ZeroDenormalAndGarbageInputs) {
     EXPECT_EQ(reference(0x00FFFFFF, 0x3F000001), 0x00800000u);          // rounds up to 2^-126
 }
 
+// ---- the faithful model: every result one of the two floats around the exact product
+
+// Mantissas (hidden bit set) whose bytes take the values that decide the bounds: the
+// dropped part D of asm/fsmulf.asm is largest with a0 = b1 = b0 = 0xFF, a2*b2 = 0x8000 is
+// the switch between its two sums, exact products end in zero bytes.
+std::vector<Pair> faithful_edge_pairs() {
+    std::vector<Pair> v;
+    const uint8_t lo[] = {0x00, 0x01, 0x7F, 0x80, 0xFE, 0xFF};
+    const uint8_t top[] = {0x80, 0x81, 0xB4, 0xB5, 0xB6, 0xC0, 0xFE, 0xFF};
+    for (uint8_t a2 : top)
+        for (uint8_t b2 : top)
+            for (uint8_t a1 : lo)
+                for (uint8_t a0 : lo)
+                    for (uint8_t b1 : lo)
+                        for (uint8_t b0 : lo) {
+                            const uint32_t a = (static_cast<uint32_t>(a2 & 0x7F) << 16) | a1 << 8 | a0;
+                            const uint32_t b = (static_cast<uint32_t>(b2 & 0x7F) << 16) | b1 << 8 | b0;
+                            v.push_back({with_exp(a, kBias), with_exp(b, kBias)});
+                        }
+    // every pair of top bytes, around the a2*b2 = 0x8000 switch and at the extremes
+    for (uint32_t a2 = 0x80; a2 <= 0xFF; ++a2)
+        for (uint32_t b2 = 0x80; b2 <= 0xFF; ++b2)
+            for (uint32_t rest : {0x0000u, 0xFFFFu, 0x00FFu, 0xFF00u}) {
+                v.push_back({with_exp((a2 & 0x7F) << 16 | rest, kBias), with_exp((b2 & 0x7F) << 16 | rest, kBias)});
+                v.push_back({with_exp((a2 & 0x7F) << 16 | rest, kBias), with_exp((b2 & 0x7F) << 16 | (rest ^ 0xFFFF), kBias)});
+            }
+    return v;
+}
+
+TEST(FsmulFaithfulModel, EveryResultBracketsTheExactProduct) {
+    std::vector<Pair> all = uniform_pairs(2000000, 31);
+    for (const auto& p : typical_pairs(2000000, 32)) all.push_back(p);
+    for (const auto& p : edge_pairs()) all.push_back(p);
+    for (const auto& p : faithful_edge_pairs()) all.push_back(p);
+    // exact products (small integers times powers of two): returned exactly
+    Operands g(33);
+    for (int i = 0; i < 200000; ++i) {
+        const float x = static_cast<float>(1 + g.bits() % 4096), y = static_cast<float>(1 + g.bits() % 4096);
+        all.push_back({bits_of(std::ldexp(x, static_cast<int>(g.bits() % 40) - 20)), bits_of(y)});
+    }
+    size_t correctly_rounded = 0, exact = 0;
+    int failures = 0;
+    for (const auto& p : all) {
+        const uint32_t r = reference_faithful(p.a, p.b);
+        if (!is_faithful(p.a, p.b, r)) {
+            ADD_FAILURE() << hex(p.a) << " * " << hex(p.b) << " = " << hex(r) << " is not faithful";
+            if (++failures >= 10) break;
+        }
+        correctly_rounded += r == reference(p.a, p.b);
+        const int ea = exponent_of(p.a), eb = exponent_of(p.b);
+        if (ea != 0 && eb != 0 && ea != 255 && eb != 255) {
+            const double x = static_cast<double>(float_of(p.a)) * static_cast<double>(float_of(p.b));
+            if (static_cast<double>(static_cast<float>(x)) == x && std::isnormal(static_cast<float>(x))) {
+                ++exact;
+                EXPECT_EQ(r, bits_of(static_cast<float>(x))) << hex(p.a) << " * " << hex(p.b) << ": exact product";
+            }
+        }
+    }
+    std::cout << "[fsmul] faithful model: " << all.size() << " pairs, " << correctly_rounded
+              << " equal to the correctly rounded product, " << exact << " exact products returned exactly\n";
+    EXPECT_GT(exact, 150000u);
+}
+
+// The checker itself rejects what is not faithful: the correctly rounded neighbours off by
+// one unit, and the truncated and the rounded-up value of an exact product.
+TEST(FsmulFaithfulModel, CheckerRejectsTwoUnitsAndInexactExactProducts) {
+    const uint32_t three = 0x40400000, pi = 0x40490FDB;
+    const uint32_t r = reference(three, pi);  // 9.424778: inexact
+    EXPECT_TRUE(is_faithful(three, pi, r));
+    EXPECT_TRUE(is_faithful(three, pi, r + 1) || is_faithful(three, pi, r - 1));
+    EXPECT_FALSE(is_faithful(three, pi, r + 1) && is_faithful(three, pi, r - 1));
+    EXPECT_FALSE(is_faithful(three, pi, r + 2));
+    EXPECT_FALSE(is_faithful(three, pi, r - 2));
+    EXPECT_TRUE(is_faithful(0x3FC00000, 0x3FC00000, 0x40100000));   // 1.5 x 1.5 = 2.25
+    EXPECT_FALSE(is_faithful(0x3FC00000, 0x3FC00000, 0x40100001));
+    EXPECT_FALSE(is_faithful(0x3FC00000, 0x3FC00000, 0x400FFFFF));
+    EXPECT_EQ(reference_faithful(0x3FC00000, 0x3FC00000), 0x40100000u);
+    EXPECT_EQ(reference_faithful(0x3F800000, 0x3F800000), 0x3F800000u);  // 1 x 1 (the < 2 sum)
+    EXPECT_EQ(reference_faithful(0x80000000, 0x3F800000), 0x80000000u);
+    EXPECT_EQ(reference_faithful(0x7F7FFFFF, 0x40000000), 0x7F800000u);
+}
+
 // ---- the implementations on the simulator
 
 struct Stats {
@@ -265,7 +347,7 @@ struct Stats {
     double mean() const { return n ? static_cast<double>(sum) / static_cast<double>(n) : 0.0; }
 };
 
-// IRAM the asm routine must leave alone: everything but bank 0's R0-R7 and the stack
+// IRAM the asm routines must leave alone: everything but bank 0's R0-R7 and the stack
 // above the argument (return address, the rare paths' pushes). The C version keeps its
 // frame on the stack and SDCC's _bp in DSEG, so this holds for the asm only.
 bool iram_kept(const std::array<uint8_t, 256>& before, const Rig& rig) {
@@ -277,7 +359,7 @@ bool iram_kept(const std::array<uint8_t, 256>& before, const Rig& rig) {
 
 // Runs every pair through ___fsmul; returns the cycle statistics. Stops at the first
 // few mismatches.
-Stats run_all(Rig& rig, const std::vector<Pair>& pairs, const char* what, bool check_iram = false) {
+Stats run_all(Rig& rig, Impl impl, const std::vector<Pair>& pairs, const char* what, bool check_iram = false) {
     Stats s;
     int failures = 0;
     std::array<uint8_t, 256> before{};
@@ -288,7 +370,7 @@ Stats run_all(Rig& rig, const std::vector<Pair>& pairs, const char* what, bool c
         if (check_iram) {
             for (unsigned i = 0; i < 4; ++i) before[Rig::kFrame + 1 + i] = static_cast<uint8_t>(p.b >> (8 * i));
         }
-        const uint32_t want = reference(p.a, p.b);
+        const uint32_t want = model(impl, p.a, p.b);
         const bool kept = !check_iram || iram_kept(before, rig);
         if (c.bits != want || !c.frame_ok || !kept) {
             ADD_FAILURE() << what << ": " << hex(p.a) << " * " << hex(p.b) << " = " << hex(c.bits) << ", expected "
@@ -313,14 +395,14 @@ class FsmulSim : public ::testing::TestWithParam<Impl> {};
 
 TEST_P(FsmulSim, UniformNormalOperands) {
     Rig rig(build_of(GetParam()));
-    const Stats s = run_all(rig, uniform_pairs(kUniformPairs, 1), "uniform");
+    const Stats s = run_all(rig, GetParam(), uniform_pairs(kUniformPairs, 1), "uniform");
     report(to_string(GetParam()), "uniform normal operands", s);
     EXPECT_EQ(s.n, kUniformPairs);
 }
 
 TEST_P(FsmulSim, TypicalAlgorithmOperands) {
     Rig rig(build_of(GetParam()));
-    const Stats s = run_all(rig, typical_pairs(kTypicalPairs, 2), "typical");
+    const Stats s = run_all(rig, GetParam(), typical_pairs(kTypicalPairs, 2), "typical");
     report(to_string(GetParam()), "operands within 2^+-24", s);
     EXPECT_EQ(s.n, kTypicalPairs);
 }
@@ -328,7 +410,7 @@ TEST_P(FsmulSim, TypicalAlgorithmOperands) {
 TEST_P(FsmulSim, EdgeCases) {
     Rig rig(build_of(GetParam()));
     const std::vector<Pair> pairs = edge_pairs();
-    const Stats s = run_all(rig, pairs, "edge", GetParam() == Impl::Asm);
+    const Stats s = run_all(rig, GetParam(), pairs, "edge", GetParam() != Impl::C);
     report(to_string(GetParam()), "edge cases", s);
     EXPECT_EQ(s.n, pairs.size());
 }
@@ -348,12 +430,14 @@ TEST_P(FsmulSim, CalledFromSdccCompiledLoop) {
         }
         rig.batch(a.data(), b.data(), r.data(), kBatchPairs);
         for (unsigned i = 0; i < kBatchPairs; ++i)
-            ASSERT_EQ(r[i], reference(a[i], b[i])) << hex(a[i]) << " * " << hex(b[i]);
+            ASSERT_EQ(r[i], model(GetParam(), a[i], b[i])) << hex(a[i]) << " * " << hex(b[i]);
     }
 }
 
-INSTANTIATE_TEST_SUITE_P(Impls, FsmulSim, ::testing::Values(Impl::Asm, Impl::C),
-                         [](const auto& info) { return info.param == Impl::Asm ? "Asm" : "C"; });
+INSTANTIATE_TEST_SUITE_P(Impls, FsmulSim, ::testing::Values(Impl::Asm, Impl::AsmFaithful, Impl::C),
+                         [](const auto& info) {
+                             return info.param == Impl::Asm ? "Asm" : info.param == Impl::C ? "C" : "AsmFaithful";
+                         });
 
 
 // ---- clocks per call (CIP-51 Table 10.1, LCALL and RET included)
@@ -384,6 +468,61 @@ TEST(FsmulTiming, AsmClocksPerPath) {
         EXPECT_EQ(r.bits, reference(c.a, c.b)) << c.path;
         EXPECT_EQ(r.cycles, c.clocks) << c.path;
     }
+}
+
+// One call per path through asm/fsmulf.asm: the exact count pins the path's cost; each
+// case also checks that it takes the path it names.
+TEST(FsmulTiming, FaithfulClocksPerPath) {
+    Rig rig(build_of(Impl::AsmFaithful));
+    auto top = [](uint32_t x) { return ((x & kMantissa) | kHidden) >> 16; };
+    struct Case {
+        const char* path;
+        uint32_t a, b, clocks;
+        int kind;  // 1: a2*b2 >= 0x8000, 0: below, -1: not a product path
+    } cases[] = {
+        {"a2*b2 >= 0x8000, exponent sum < 256 (1.5 x 1.5)", 0x3FC00000, 0x3FC00000, 172, 1},
+        {"a2*b2 >= 0x8000, random mantissas", 0xB76F326C, 0xC6910FAF, 172, 1},
+        {"a2*b2 >= 0x8000, exponent sum >= 256 (3 x 3)", 0x40400000, 0x40400000, 177, 1},
+        {"a2*b2 < 0x8000, sum below 2^31 (1 x 1)", 0x3F800000, 0x3F800000, 199, 0},
+        {"a2*b2 < 0x8000, sum below 2^31, random mantissas", 0x3F912345, 0x3F8ABCDE, 199, 0},
+        {"a2*b2 < 0x8000, sum 2^31 or more", 0x3FB5FFFF, 0x3FB5FFFF, 198, 0},
+        {"a = -0", 0x80000000, 0x40400000, 33, -1},
+        {"b = -0", 0x40400000, 0x80000000, 55, -1},
+        {"overflow: FLT_MAX x 2", 0x7F7FFFFF, 0x40000000, 74, -1},
+    };
+    for (const Case& c : cases) {
+        const Rig::Call r = rig.call(c.a, c.b);
+        EXPECT_EQ(r.bits, reference_faithful(c.a, c.b)) << c.path;
+        EXPECT_EQ(r.cycles, c.clocks) << c.path;
+        if (c.kind >= 0) {
+            EXPECT_EQ(top(c.a) * top(c.b) >= 0x8000, c.kind == 1) << c.path;
+        }
+    }
+    const uint64_t s = static_cast<uint64_t>(top(0x3FB5FFFF)) * top(0x3FB5FFFF);
+    EXPECT_LT(s, 0x8000u);
+}
+
+// The faithful routine against the correctly rounded one on the timing set: faster, and
+// its results differ from the correctly rounded product on some calls, never by a unit
+// beyond the bracketing pair.
+TEST(FsmulTiming, FaithfulAgainstCorrectlyRounded) {
+    const std::vector<Pair> pairs = typical_pairs(50000, 4);
+    Rig f_rig(build_of(Impl::AsmFaithful)), a_rig(build_of(Impl::Asm));
+    Stats fs, as;
+    size_t differ = 0;
+    for (const auto& p : pairs) {
+        const Rig::Call f = f_rig.call(p.a, p.b), a = a_rig.call(p.a, p.b);
+        ASSERT_EQ(f.bits, reference_faithful(p.a, p.b));
+        ASSERT_TRUE(is_faithful(p.a, p.b, f.bits));
+        differ += f.bits != a.bits;
+        fs.add(f.cycles);
+        as.add(a.cycles);
+    }
+    report(to_string(Impl::AsmFaithful), "timing set", fs);
+    EXPECT_LE(fs.mean(), 185.0);
+    EXPECT_LE(fs.max, 212u);
+    EXPECT_LT(fs.mean(), as.mean() - 10.0);
+    EXPECT_GT(differ, pairs.size() / 10);
 }
 
 // One call per path through firmware/float/fsmul.c as SDCC compiles it (the same cases
@@ -455,6 +594,8 @@ TEST(FsmulLink, ProjectFsmulReplacesTheLibrary) {
     }
     const Build& lib = build_of(Impl::SdccLibrary);
     EXPECT_EQ(lib.syms.at("___fsmul").module, "_fsmul");
+    const Build& faithful = build_of(Impl::AsmFaithful);
+    EXPECT_EQ(faithful.syms.at("___fsmul").module, "fsmulf");
 }
 
 // ---- the C implementation on the host (the same source, host compiler)
