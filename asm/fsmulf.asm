@@ -169,9 +169,10 @@ ___fsmul:
 	mov	r5, a
 	jc	exp_hi
 	jnb	acc.7, exp_lo_slow	; X < 128
-exp_ok:
 ; The products. Entry: B = a2m, r1 = b2m, r6 = a2m, r0 -> b3, DPL = a0, DPH = a1.
+exp_ok:
 mac:
+	mov	r3, dpl			; a0, until T3 takes r3
 	mov	a, r1
 	mul	ab			; a2*b2: T4 = r4 and T5 = r7 start as its bytes
 	mov	r4, a
@@ -191,8 +192,7 @@ mac:
 	mov	r2, a
 	clr	a
 	rlc	a
-	mov	r3, a
-	mov	a, dpl
+	xch	a, r3			; T3 = r3, A = a0
 	; a0*b2 -> T2, T3 (T3:T2 <= 0xFE01 + 0x1FD: no carry out)
 	mul	ab
 	add	a, r2
@@ -264,7 +264,7 @@ lt2:
 	dec	r0
 	dec	r0			; -> b1
 	; a0*b1: its high byte -> T2
-	mov	a, dpl
+	mov	a, r3
 	mov	b, @r0
 	mul	ab
 	mov	r2, b
@@ -280,8 +280,7 @@ lt2:
 	mov	r2, a
 	clr	a
 	rlc	a
-	mov	r3, a
-	mov	a, dpl
+	xch	a, r3			; T3 = r3, A = a0
 	; a0*b2 + 1 -> T2, T3 (no carry out)
 	mul	ab
 	setb	c

@@ -409,7 +409,10 @@ TEST_P(FsmulSim, TypicalAlgorithmOperands) {
 
 TEST_P(FsmulSim, EdgeCases) {
     Rig rig(build_of(GetParam()));
-    const std::vector<Pair> pairs = edge_pairs();
+    std::vector<Pair> pairs = edge_pairs();
+    // and the faithful routine's bounds: its rare carries of T4 into T5 (rip_n1, rip_n2,
+    // rip_u1, rip_u2) are taken about 200 times in this set
+    for (const auto& p : faithful_edge_pairs()) pairs.push_back(p);
     const Stats s = run_all(rig, GetParam(), pairs, "edge", GetParam() != Impl::C);
     report(to_string(GetParam()), "edge cases", s);
     EXPECT_EQ(s.n, pairs.size());
@@ -483,9 +486,9 @@ TEST(FsmulTiming, FaithfulClocksPerPath) {
         {"a2*b2 >= 0x8000, exponent sum < 256 (1.5 x 1.5)", 0x3FC00000, 0x3FC00000, 172, 1},
         {"a2*b2 >= 0x8000, random mantissas", 0xB76F326C, 0xC6910FAF, 172, 1},
         {"a2*b2 >= 0x8000, exponent sum >= 256 (3 x 3)", 0x40400000, 0x40400000, 177, 1},
-        {"a2*b2 < 0x8000, sum below 2^31 (1 x 1)", 0x3F800000, 0x3F800000, 199, 0},
-        {"a2*b2 < 0x8000, sum below 2^31, random mantissas", 0x3F912345, 0x3F8ABCDE, 199, 0},
-        {"a2*b2 < 0x8000, sum 2^31 or more", 0x3FB5FFFF, 0x3FB5FFFF, 198, 0},
+        {"a2*b2 < 0x8000, sum below 2^31 (1 x 1)", 0x3F800000, 0x3F800000, 198, 0},
+        {"a2*b2 < 0x8000, sum below 2^31, random mantissas", 0x3F912345, 0x3F8ABCDE, 198, 0},
+        {"a2*b2 < 0x8000, sum 2^31 or more", 0x3FB5FFFF, 0x3FB5FFFF, 197, 0},
         {"a = -0", 0x80000000, 0x40400000, 33, -1},
         {"b = -0", 0x40400000, 0x80000000, 55, -1},
         {"overflow: FLT_MAX x 2", 0x7F7FFFFF, 0x40000000, 74, -1},
@@ -519,8 +522,8 @@ TEST(FsmulTiming, FaithfulAgainstCorrectlyRounded) {
         as.add(a.cycles);
     }
     report(to_string(Impl::AsmFaithful), "timing set", fs);
-    EXPECT_LE(fs.mean(), 185.0);
-    EXPECT_LE(fs.max, 212u);
+    EXPECT_LE(fs.mean(), 184.7);
+    EXPECT_LE(fs.max, 210u);
     EXPECT_LT(fs.mean(), as.mean() - 10.0);
     EXPECT_GT(differ, pairs.size() / 10);
 }
