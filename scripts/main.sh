@@ -5,7 +5,8 @@
 #   - per-function and per-stage clocks and milliseconds at 49 MHz, per measurement;
 #   - RAM high-water marks (IRAM by region, stack depth and path, XRAM by symbol), flash;
 #   - the decoded SUN_VECTOR packets with their errors against the truth;
-#   - the paper's Table 3 three ways: assembly, project C and SDCC library float multiply;
+#   - the paper's Table 3 side by side: assembly (correctly rounded, faithful), project C
+#     and SDCC library float multiply;
 #   - the duty cycle and supply current with PCON idle between measurements (MODE 0),
 #     and simulated frames per host second against the spinning build;
 #   - the host reference (double) on the same ADC images.
@@ -69,10 +70,10 @@ echo "== Off-line reference (host, double) on the ADC images behind those sun ve
 build/firmware/host/ss411_ref --images build/main-images-reported.txt | tail -2
 
 echo
-echo "== The paper's Table 3 three ways: assembly, project C and SDCC library float multiply =="
+echo "== The paper's Table 3 side by side: assembly (correctly rounded and faithful), project C and SDCC library float multiply =="
 LIB=build/firmware/lib/ss411_lib.ihx
 set +e
-for v in c lib; do
+for v in c lib faithful; do
   img=build/firmware/$v/ss411_$v.ihx
   $ISS run "$img" --frames "$FRAMES" --frame-period $PERIOD --max-cycles "$CYCLES" --profile --quiet \
     --packet-rows 0 --report build/main-report-$v.json >/dev/null 2>&1
@@ -80,15 +81,15 @@ for v in c lib; do
   [[ $rc -eq 0 || $rc -eq 3 ]] || { echo "main: the $v image failed with status $rc"; exit $rc; }
 done
 set -e
-build/bench/fsmul_bench --pairs 20000 | sed -n '4,9p'
-python3 - build/main-report.json build/main-report-c.json build/main-report-lib.json <<'PY'
+build/bench/fsmul_bench --pairs 20000 | sed -n '4,10p'
+python3 - build/main-report.json build/main-report-c.json build/main-report-lib.json build/main-report-faithful.json <<'PY'
 import json, sys
 reps = [json.load(open(f)) for f in sys.argv[1:]]
 def fn(rep, name):
     return next((f for f in rep["functions"]["functions"] if f["name"] == name), None)
 def st(rep, name):
     return next(s for s in rep["stages"]["stages"] if s["name"] == name)
-names = ["asm/fsmul.asm", "firmware/float/fsmul.c", "SDCC 4.2 library"]
+names = ["asm/fsmul.asm", "firmware/float/fsmul.c", "SDCC 4.2 library", "asm/fsmulf.asm (faithful)"]
 mul = [fn(r, "__fsmul")["mean"] for r in reps]
 calls = [fn(r, "__fsmul")["calls"] / st(r, "measurement")["count"] for r in reps]
 meas = [st(r, "measurement")["ms"]["mean"] for r in reps]
@@ -98,10 +99,15 @@ print(f"{'multiply':24} {'clocks/call':>11} {'calls/meas.':>11} {'meas. ms':>9} 
 for n, m, c, ms, i in zip(names, mul, calls, meas, it):
     print(f"{n:24} {m:11.1f} {c:11.0f} {ms:9.2f} {i:9.2f}")
 print("\nTable 3 (paper: C library 270, hand-optimised 175 clocks; multiply 35 %, overall 12 % faster):")
-print(f"{'C routine':24} {'C clocks':>9} {'asm clocks':>10} {'multiply speed-up':>18} {'overall speed-up':>17}")
+print(f"{'C routine':24} {'C clocks':>9} {'asm routine':26} {'asm clocks':>10} {'multiply speed-up':>18} "
+      f"{'overall speed-up':>17}")
 for k in (2, 1):
-    print(f"{names[k]:24} {mul[k]:9.0f} {mul[0]:10.0f} {100 * (mul[k] - mul[0]) / mul[k]:17.0f} % "
-          f"{100 * (meas[k] - meas[0]) / meas[k]:15.0f} %")
+    for a in (0, 3):
+        print(f"{names[k]:24} {mul[k]:9.0f} {names[a]:26} {mul[a]:10.0f} {100 * (mul[k] - mul[a]) / mul[k]:17.0f} % "
+              f"{100 * (meas[k] - meas[a]) / meas[k]:15.0f} %")
+sv = [r["sun_vectors"] for r in reps]
+print(f"(sun vectors, mean error vs truth: " + ", ".join(
+    f"{n} {s.get('error_deg', {}).get('mean', float('nan')):.4f} deg" for n, s in zip(names, sv)) + ")")
 PY
 
 echo
@@ -177,6 +183,6 @@ echo "== Figures (SVG) =="
 /usr/bin/python3 scripts/plot_report.py build/main-report.json build/main || true
 
 echo
-echo "reports: build/main-report.json (asm), build/main-report-{c,lib}.json, build/main-sync-{asm,spin}.json; ADC images: build/main-images.txt"
+echo "reports: build/main-report.json (asm), build/main-report-{c,lib,faithful}.json, build/main-sync-{asm,spin}.json; ADC images: build/main-images.txt"
 echo "JUnit: build/main-junit.xml, coverage: build/main-coverage.info"
 exit 0
