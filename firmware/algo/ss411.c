@@ -3,6 +3,7 @@
 #include "ss411.h"
 
 #include <math.h>
+#include <string.h>
 
 #include "peak_model_coeffs.h"
 
@@ -19,6 +20,29 @@
 #endif
 
 static real_t ss_abs(real_t x) { return x < 0 ? -x : x; }
+
+const SS_XD ss_peak_t *SS_DATA ss_peak;
+
+/* ss_derive's last step, in a function of its own: when the reentrant ss_derive wrote
+   ss_peak itself, sdcdb lost its call stack during start-up (it reported main's exit:
+   ctest sdcdb_firmware); why is not understood */
+static void ss_use_peak(const SS_XD ss_peak_t *m) { ss_peak = m; }
+
+#ifndef __SDCC
+void ss_peak_derive(ss_peak_t *m)
+{
+    m->k = m->c1 / m->c4;
+    m->e = m->c2 - m->k * m->c5;
+    m->f = R(1) - m->k;
+    m->umax2 = m->umax * m->umax;
+}
+#endif
+
+/* The peak model of the nominal unit (peak_model_coeffs.h), with its derived values */
+#define PEAK_K (PEAK_C1 / PEAK_C4)
+static const SS_CODE ss_peak_t kPeakDefault = {R(PEAK_C2 - PEAK_K * PEAK_C5), R(PEAK_C4), R(PEAK_C5),
+                                               R(PEAK_C3 - PEAK_K * PEAK_C6), R(PEAK_K), R(PEAK_UMAX2),
+                                               R(PEAK_UMAX), R(PEAK_C1), R(PEAK_C2)};
 
 void ss_default_params(SS_XD ss_params_t *p)
 {
@@ -38,6 +62,7 @@ void ss_default_params(SS_XD ss_params_t *p)
     p->d_x = R(7.5e-4);
     p->d_y = R(2.5e-4);
     p->seam_px = R(0.0);
+    memcpy(&p->peak, &kPeakDefault, sizeof(ss_peak_t));
 }
 
 void ss_derive(const SS_XD ss_params_t *p, SS_XD ss_derived_t *d) SS_REENT
@@ -49,6 +74,7 @@ void ss_derive(const SS_XD ss_params_t *p, SS_XD ss_derived_t *d) SS_REENT
     d->sy_px = R(2) * p->d_y / d->ky;
     d->cphi = SS_COS(p->phi);
     d->sphi = SS_SIN(p->phi);
+    ss_use_peak(&p->peak);
 }
 
 uint16_t ss_background(const SS_XD uint16_t *image)
@@ -428,6 +454,18 @@ static const SS_CODE uint8_t kAmpIndex[5][4] = {
     {0, 1, 2, 3}, {0, 1, 0, 2}, {0, 1, 1, 2}, {0, 1, 2, 0}, {0, 1, 2, 1},
 };
 
+/* The working set of ss_nlsq_iterate. The per-pixel scalars are in direct RAM (its
+   SS_DATA locals); the sums and the arrays, read a few times per line (each
+   line costs some 4000 clocks of float arithmetic), are in XRAM, so that internal
+   RAM keeps room for the stack. it_q is the row Q_n, it_nz the list of its nonzero
+   columns (a pixel sees one line, rarely two: two or three of the six columns). */
+static SS_XDATA real_t it_q[SS_MAX_PARAMS];
+static SS_XDATA real_t it_model, it_rss;
+static SS_XDATA real_t it_centre[4], it_amp[4];
+/* each line's first pixel and pixel count - 1, tested for every pixel and line; the
+   lines that have pixels */
+static SS_IDATA uint8_t it_lo[4], it_w[4], it_line[4], it_nz[SS_MAX_PARAMS];
+
 /* Sub-pixel peak position: the vertex of the parabola through the three pixels. */
 static real_t ss_vertex(const SS_XD uint16_t *image, uint8_t k) SS_REENT
 {
@@ -445,8 +483,11 @@ static real_t ss_vertex(const SS_XD uint16_t *image, uint8_t k) SS_REENT
 void ss_nlsq_init(const SS_XD uint16_t *image, uint16_t bg, const SS_XD ss_peaks_t *pk, const SS_XD ss_assign_t *as,
                   const SS_XD ss_derived_t *d, SS_XD ss_fit_t *fit) SS_REENT
 {
-    /* once per measurement: XRAM, not the stack of this reentrant function */
-    static SS_XDATA real_t pos[4], v;
+    /* once per measurement: XRAM, not the stack of this reentrant function; the line
+       positions and the amplitude in ss_nlsq_iterate's it_centre and it_model, which it
+       sets before it reads them */
+#define pos it_centre
+#define v it_model
     static SS_XDATA uint8_t k, other;
     static const SS_CODE uint8_t *SS_XDATA map;
     map = kAmpIndex[as->type];
@@ -471,6 +512,8 @@ void ss_nlsq_init(const SS_XD uint16_t *image, uint16_t bg, const SS_XD ss_peaks
     fit->mx1 = R(0.5) * (pos[0] + pos[1] - d->sx_px);
     fit->my1 = R(0.5) * (pos[2] + pos[3] - d->sy_px);
     (void)bg;
+#undef pos
+#undef v
 }
 
 /* The normal equations, upper triangle, and the right-hand side (eqs. 19-22). */
@@ -547,22 +590,19 @@ static real_t ss_recip(real_t x)
 #define SS_RECIP(x) (R(1) / (x))
 #endif
 
-/* The model's numerator divided by its denominator (see ss_nlsq_iterate). */
-#define MODEL_K (PEAK_C1 / PEAK_C4)
-#define MODEL_E (PEAK_C2 - MODEL_K * PEAK_C5)
-#define MODEL_F (PEAK_C3 - MODEL_K * PEAK_C6)
+/* x / 2, exactly, for a float in XRAM: on SDCC its exponent field less 1 (no float
+   call; 0 and denormals, which SDCC's library flushes, stay; a float below 2^-125 would
+   come out 0 or denormal, for a position update of no consequence), on the host a
+   multiply */
+#ifdef __SDCC
+#define SS_HALVE(x) \
+    do { \
+        if (SS_NONZERO(x)) *((SS_XDATA uint16_t *)&(x) + 1) -= 0x0080u; \
+    } while (0)
+#else
+#define SS_HALVE(x) ((x) *= R(0.5))
+#endif
 
-/* The working set of ss_nlsq_iterate. The per-pixel scalars are in direct RAM (its
-   SS_DATA locals); the sums and the arrays, read a few times per line (each
-   line costs some 4000 clocks of float arithmetic), are in XRAM, so that internal
-   RAM keeps room for the stack. it_q is the row Q_n, it_nz the list of its nonzero
-   columns (a pixel sees one line, rarely two: two or three of the six columns). */
-static SS_XDATA real_t it_q[SS_MAX_PARAMS];
-static SS_XDATA real_t it_model, it_rss;
-static SS_XDATA real_t it_centre[4], it_amp[4];
-/* each line's first pixel and pixel count - 1, tested for every pixel and line; the
-   lines that have pixels */
-static SS_IDATA uint8_t it_lo[4], it_w[4], it_line[4], it_nz[SS_MAX_PARAMS];
 /* 1 << k without SDCC's shift loop */
 static const SS_CODE uint8_t kBit[8] = {0x01, 0x02, 0x04, 0x08, 0x10, 0x20, 0x40, 0x80};
 
@@ -590,13 +630,16 @@ uint8_t ss_nlsq_iterate(const SS_XD uint16_t *image, uint16_t bg, const SS_XD ss
     nmin = (uint8_t)(SS_PIXELS - 1);
     nmax = 0;
     nl = 0;
+    /* the unit's support, once per iteration */
+    f = R(64) - ss_peak->umax;
+    w = R(64) + ss_peak->umax;
     for (k = 0; k < 4; k++) {
         /* the pixels with |n - centre| < UMAX: lo = floor(centre - UMAX) + 1,
            hi = floor(centre + UMAX) (+64 makes the int conversion, which truncates,
            a floor: centre > -16 px, see ss_nlsq_init and the divergence test); the
            model's support test w < UMAX^2 decides at the edges */
-        lo = (int16_t)(it_centre[k] + R(64 - PEAK_UMAX)) - 63;
-        hi = (int16_t)(it_centre[k] + R(64 + PEAK_UMAX)) - 64;
+        lo = (int16_t)(it_centre[k] + f) - 63;
+        hi = (int16_t)(it_centre[k] + w) - 64;
         if (lo < 0) lo = 0;
         if (hi > SS_PIXELS - 1) hi = SS_PIXELS - 1;
         if (lo <= hi) {
@@ -625,19 +668,25 @@ uint8_t ss_nlsq_iterate(const SS_XD uint16_t *image, uint16_t bg, const SS_XD ss
         for (j = 0; j < nl; j++) {
             k = it_line[j];
             if ((uint8_t)(n - it_lo[k]) > it_w[k]) continue;
-            /* The rational peak model (eq. 18) at u = n - centre, 0 for |u| >= UMAX,
-               w = u^2, den = (C4 w + C5) w + C6, and num divided by den once for all:
-                 I     = K + g,  g = (E w + F) / den
-                 dI/du = 2u dI/dw = u (2E - g (4 C4 w + 2 C5)) / den
-               with K = C1 / C4, E = C2 - K C5, F = C3 - K C6 (MODEL_K, _E, _F). One
-               reciprocal serves the value and the derivative: 9 multiplies, not 11. */
+            /* The unit's rational peak model (eq. 18, *ss_peak: ss_derive) at u = n -
+               centre, 0 for |u| >= UMAX, w = u^2, t = C4 w + C5, den = t w + 1, and num
+               divided by den once for all:
+                 I         = K + g,  g = (E w + F) / den
+                 dI/du / 2 = u dI/dw = u (E - g s) / den,  s = t + C4 w = d den / dw
+               with K = C1 / C4, E = C2 - K C5, F = 1 - K. One reciprocal serves the value
+               and the derivative: 8 multiplies, not 11. The position columns carry half
+               the derivative (exactly: a power of 2), so their solution is twice the
+               update (halved after the solve). */
             u = (real_t)n - it_centre[k];
             w = u * u;
-            if (w >= R(PEAK_UMAX2)) continue;
-            inv = SS_RECIP((R(PEAK_C4) * w + R(PEAK_C5)) * w + R(PEAK_C6));
-            f = (R(MODEL_E) * w + R(MODEL_F)) * inv;  /* g */
-            u = u * (R(2 * MODEL_E) - f * (R(4 * PEAK_C4) * w + R(2 * PEAK_C5))) * inv; /* dI/du */
-            f = R(MODEL_K) + f;
+            if (w >= ss_peak->umax2) continue;
+            f = ss_peak->c4 * w;
+            inv = f + ss_peak->c5;               /* t */
+            f = f + inv;                      /* s */
+            inv = SS_RECIP(inv * w + R(1));
+            w = (ss_peak->e * w + ss_peak->f) * inv;  /* g */
+            u = u * (ss_peak->e - w * f) * inv;  /* dI/du / 2 */
+            f = ss_peak->k + w;
             if (mask)
                 it_model += it_amp[k] * f;
             else
@@ -694,11 +743,17 @@ uint8_t ss_nlsq_iterate(const SS_XD uint16_t *image, uint16_t bg, const SS_XD ss
     if (!ss_lu_solve(ss_S, ss_T, np)) return SS_FAULT_SINGULAR;
 
     for (k = 0; k < na; k++) fit->amp[k] += ss_T[k];
+    /* the position columns held dI/du / 2: halve their solution (exactly) */
+    srow = ss_T + na;
+    SS_HALVE(srow[0]);
+    SS_HALVE(srow[1]);
     fit->mx1 += ss_T[na];
     fit->my1 += ss_T[na + 1];
     fit->iterations++;
     for (k = 0; k < na; k++)
         if (fit->amp[k] <= 0) return SS_FAULT_DIVERGED;
+    /* the nominal U_MAX whatever the unit's: a guard (a line that far off the array has
+       nothing left to fit), which keeps centre > -16 px for the pixel ranges above */
     if (fit->mx1 < R(-PEAK_UMAX) || fit->my1 < R(-PEAK_UMAX) || fit->mx1 + d->sx_px > R(SS_PIXELS - 1 + PEAK_UMAX) ||
         fit->my1 + d->sy_px > R(SS_PIXELS - 1 + PEAK_UMAX))
         return SS_FAULT_DIVERGED;

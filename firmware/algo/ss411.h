@@ -59,6 +59,24 @@ enum ss_fault {
 #define SS_SECTION2(x) ((x) >= 127.5)
 #endif
 
+/* The unit's peak model (paper eq. 18; defaults: algo/peak_model_coeffs.h; fitted per
+ * unit by ss411_cal, docs/CALIBRATION.md): with v = u^2, u pixels from the line,
+ *   I(u) = (c1 v^2 + c2 v + 1) / (c4 v^2 + c5 v + 1) for |u| < umax, 0 beyond
+ * (C3 = C6 = 1: I(0) = 1; c4 > 0, the denominator positive, the numerator's root at umax),
+ * and what ss_nlsq_iterate evaluates, derived by whoever sets the coefficients (the host:
+ * ss_peak_derive, in double before the upload; the firmware only checks and stores them):
+ *   I = K + (E v + F) / ((c4 v + c5) v + 1),  K = c1 / c4, E = c2 - K c5, F = 1 - K. */
+typedef struct {
+    /* in the order of their offsets' cost: SDCC reaches a field at offset n of a pointer
+       with n INC DPTR, and these are read per pixel (e twice) */
+    real_t e, c4, c5, f, k, umax2;
+    real_t umax, c1, c2;
+} ss_peak_t;
+#ifndef __SDCC
+/* k, e, f, umax2 from c1 .. umax (host only: the firmware gets them uploaded) */
+void ss_peak_derive(ss_peak_t *m);
+#endif
+
 /* The configuration the algorithms read (a subset of the firmware's flash config). */
 typedef struct {
     uint8_t peak_pct;      /* segmentation threshold, % of the image peak (25) */
@@ -73,6 +91,7 @@ typedef struct {
      * k >= 128 sees the light at k + seam_px. ss_seam_correct moves each line at or above
      * pixel 127.5 by it (half of it per line onto its pair's mean); 0 = a monolithic array. */
     real_t seam_px;
+    ss_peak_t peak;
 } ss_params_t;
 
 /* Quantities derived once from ss_params_t (ss_derive). */
@@ -82,6 +101,11 @@ typedef struct {
     real_t kx, ky;         /* Delta X cos psi, Delta X sin psi (m per pixel) */
     real_t cphi, sphi;     /* cos phi, sin phi */
 } ss_derived_t;
+
+/* The peak model ss_nlsq_iterate evaluates: &p->peak of the last ss_derive(p, ...). A
+ * global in direct RAM: SDCC would keep the addresses of a parameter's fields, loop
+ * invariants, in direct RAM spill locations (18 B), which the stack needs. */
+extern const SS_XD ss_peak_t *SS_DATA ss_peak;
 
 typedef struct {
     uint8_t count;                 /* physical peaks found (may exceed SS_MAX_PEAKS: not stored) */

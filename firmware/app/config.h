@@ -11,7 +11,7 @@
 #define PATCH_FIRST 0x7400u      /* patch area: 0x7400-0x79FF, three pages (code grew into 0x7000-0x73FF: the seam correction) */
 #define PATCH_END 0x7A00u
 #define CONFIG_MAGIC 0x5353u     /* "SS" */
-#define CONFIG_VERSION 2        /* 2: the seam correction (ss_params_t.seam_px) */
+#define CONFIG_VERSION 3        /* 2: the seam correction (ss_params_t.seam_px); 3: the unit's peak model (peak_c1..peak_umax) */
 
 #define MODE_ON_SYNC 0           /* measure only when SYNC arrives */
 #define MODE_CONTINUOUS 1        /* measure back to back; SYNC restarts at once */

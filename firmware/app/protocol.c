@@ -1,5 +1,6 @@
 #include "protocol.h"
 
+#include <stddef.h>
 #include <string.h>
 
 #include <C8051F410.h>
@@ -98,6 +99,15 @@ static void ack_empty(uint8_t code)
 #define NACK_FLASH 6
 
 static uint16_t get_u16(const __xdata uint8_t *p) { return (uint16_t)p[0] | (uint16_t)p[1] << 8; }
+/* The bits of an f32 of an APP_COMMAND at offset off of its data (nsp_poll passes d =
+   rx_buf + 3), read where it lies in the receive buffer, at a fixed address: no copy
+   (every XRAM temporary counts against the budget), no pointer arithmetic, and range
+   checks as integer compares, not float library calls (code). IEEE singles of one sign
+   order as their bits: x - lo >= n (unsigned) rejects all but [lo, lo + n), NaNs and
+   the other sign included. */
+#define CMD_U32(off) (*(const __xdata uint32_t *)(rx_buf + 3 + (off)))
+#define F32_ONE 0x3F800000ul
+#define F32_INF 0x7F800000ul
 
 static const __code char ident[] = "SS-411 iss8051 firmware 1.0";
 
@@ -136,6 +146,12 @@ static void cmd_app_telemetry(const __xdata uint8_t *d, uint8_t n)
         reply_begin(0x07, 1);
         reply_u8(3);
         reply_data((const __xdata uint8_t *)&cfg.algo.h, 40);
+        reply_end();
+        break;
+    case 4: /* PEAK_MODEL: e c4 c5 f k umax2 umax c1 c2 (ss_peak_t) */
+        reply_begin(0x07, 1);
+        reply_u8(4);
+        reply_data((const __xdata uint8_t *)&cfg.algo.peak, sizeof(ss_peak_t));
         reply_end();
         break;
     default:
@@ -180,28 +196,30 @@ static void cmd_app_command(__xdata uint8_t *d, uint8_t n)
         }
         break;
     case 5: /* SOLVER max_iter u8, tol_px f32 */
-    {
-        __xdata float tol;
         if (n != 6) goto bad_length;
-        memcpy(&tol, d + 2, 4);
-        if (d[1] < 1 || !(tol > 0.0f) || !(tol < 1.0f)) goto bad_value;
+        if (d[1] < 1 || CMD_U32(2) - 1u >= F32_ONE - 1u) goto bad_value;  /* 0 < tol < 1 */
         cfg.algo.max_iter = d[1];
-        cfg.algo.tol_px = tol;
+        memcpy(&cfg.algo.tol_px, d + 2, 4);
         break;
-    }
     case 6: /* SENSOR: 10 x f32 (h rho_x rho_y psi phi n pitch d_x d_y seam_px) */
-    {
-        __xdata float h, n_glass, pitch, seam;
         if (n != 41) goto bad_length;
-        memcpy(&h, d + 1, 4);
-        memcpy(&n_glass, d + 21, 4);
-        memcpy(&pitch, d + 25, 4);
-        memcpy(&seam, d + 37, 4);
-        if (!(h > 0.0f) || !(n_glass >= 1.0f) || !(pitch > 0.0f) || !(seam > -1.0f) || !(seam < 1.0f)) goto bad_value;
+        /* h > 0, n >= 1, pitch > 0 (finite), |seam| < 1 (the sign shifted out) */
+        if (CMD_U32(1) - 1u >= F32_INF - 1u || CMD_U32(21) - F32_ONE >= F32_INF - F32_ONE ||
+            CMD_U32(25) - 1u >= F32_INF - 1u || CMD_U32(37) << 1 >= F32_ONE << 1)
+            goto bad_value;
         memcpy(&cfg.algo.h, d + 1, 40);
         config_apply();
         break;
-    }
+    case 9: /* PEAK_MODEL: 9 x f32 (e c4 c5 f k umax2 umax c1 c2, ss_peak_t): c4 > 0,
+               0.5 <= umax <= 8 px; the derived k e f umax2 are the sender's (ss411_cal) */
+        if (n != 1 + sizeof(ss_peak_t)) goto bad_length;
+        /* c4 > 0 (finite), 0.5 <= umax <= 8 (0x3F000000 .. 0x41000000) */
+        if (CMD_U32(1 + offsetof(ss_peak_t, c4)) - 1u >= F32_INF - 1u ||
+            CMD_U32(1 + offsetof(ss_peak_t, umax)) - 0x3F000000ul > 0x01000000ul)
+            goto bad_value;
+        memcpy(&cfg.algo.peak, d + 1, sizeof(ss_peak_t));
+        config_apply();
+        break;
     case 7: /* DEFAULTS */
         if (n != 1) goto bad_length;
         config_defaults();

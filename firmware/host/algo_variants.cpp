@@ -4,6 +4,7 @@
 // own namespace so that both link into one program.
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 namespace ss_double {
 #define SS_REAL_DOUBLE

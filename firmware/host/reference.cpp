@@ -3,6 +3,8 @@
 #include <math.h>
 #include <stdint.h>
 
+#include "peak_model_coeffs.h"
+
 namespace ss_double {
 #define SS_REAL_DOUBLE
 #include "ss411.h"
@@ -36,6 +38,11 @@ void fill(P& q, const Params& p) {
     q.d_x = static_cast<T>(p.sensor.d_x);
     q.d_y = static_cast<T>(p.sensor.d_y);
     q.seam_px = static_cast<T>(p.sensor.seam_shift_px);
+    q.peak.c1 = static_cast<T>(p.peak.c1);
+    q.peak.c2 = static_cast<T>(p.peak.c2);
+    q.peak.c4 = static_cast<T>(p.peak.c4);
+    q.peak.c5 = static_cast<T>(p.peak.c5);
+    q.peak.umax = static_cast<T>(p.peak.umax);
 }
 
 template <typename R>
@@ -56,12 +63,15 @@ Result convert(const R& r) {
 
 }  // namespace
 
+PeakModel PeakModel::nominal() { return {PEAK_C1, PEAK_C2, PEAK_C4, PEAK_C5, PEAK_UMAX}; }
+
 Result process(const AdcImage& image, const Params& p, Precision precision) {
     if (precision == Precision::Double) {
         ss_double::ss_params_t q;
         ss_double::ss_derived_t d;
         ss_double::ss_result_t r;
         fill(q, p);
+        ss_double::ss_peak_derive(&q.peak);
         ss_double::ss_derive(&q, &d);
         ss_double::ss_process(image.data(), &q, &d, &r);
         return convert(r);
@@ -70,6 +80,7 @@ Result process(const AdcImage& image, const Params& p, Precision precision) {
     ss_float::ss_derived_t d;
     ss_float::ss_result_t r;
     fill(q, p);
+    ss_float::ss_peak_derive(&q.peak);
     ss_float::ss_derive(&q, &d);
     ss_float::ss_process(image.data(), &q, &d, &r);
     return convert(r);

@@ -14,12 +14,21 @@ namespace ss411 {
 
 enum class Precision { Double, Float };
 
+// The unit's peak model (eq. 18, ss_peak_t's coefficients; the derived K, E, F, U_MAX^2
+// follow from them): the defaults are the generated constants of algo/peak_model_coeffs.h.
+struct PeakModel {
+    double c1, c2, c4, c5, umax;
+    static PeakModel nominal();
+    bool operator==(const PeakModel&) const = default;
+};
+
 // The configuration of ss_params_t, in double (the firmware's defaults: ss_default_params).
 struct Params {
     unsigned peak_pct = 25, dip_pct = 33, max_iter = 10;
     double tol_px = 1e-4, spacing_tol_px = 5.0;
     bool stray_light = false;  // ss_assign_stray instead of the firmware's ss_assign (host only)
     iss::optics::SensorParams sensor;  // h, rho, psi, phi, n, pitch, D_x, D_y
+    PeakModel peak = PeakModel::nominal();
 };
 
 struct Result {

@@ -342,6 +342,12 @@ const CommandTable& ss411_commands() {
                                            {"psi", T::F32},   {"phi", T::F32},     {"n_glass", T::F32},
                                            {"pitch", T::F32}, {"d_x", T::F32},     {"d_y", T::F32},
                                            {"seam_px", T::F32}};
+    // The unit's peak model (eq. 18, ss_peak_t), read (APP_TELEMETRY 4) and written
+    // (APP_COMMAND 9): the NLSQ's K, E, F, U_MAX^2 with c1, c2, c4, c5, U_MAX, in the
+    // firmware's order (docs/ICD.md).
+    static const std::vector<Field> peak_model{{"e", T::F32},     {"c4", T::F32},   {"c5", T::F32},
+                                               {"f", T::F32},     {"k", T::F32},    {"umax2", T::F32},
+                                               {"umax", T::F32},  {"c1", T::F32},   {"c2", T::F32}};
     static const CommandTable table{
         .commands =
             {
@@ -411,6 +417,7 @@ const CommandTable& ss411_commands() {
                 {0x03,
                  "SENSOR",
                  sensor},
+                {0x04, "PEAK_MODEL", peak_model},
             },
         .app_command =
             {
@@ -426,6 +433,7 @@ const CommandTable& ss411_commands() {
                 {0x08,
                  "EXPOSURE_LIMITS",
                  {{"exposure_max_us", T::U16, 1.0, "us"}, {"target_counts", T::U16}, {"min_counts", T::U16}}},
+                {0x09, "PEAK_MODEL", peak_model},
             },
     };
     return table;

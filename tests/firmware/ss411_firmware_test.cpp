@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/runner.h"
+#include "../../firmware/algo/peak_model_coeffs.h"
 
 namespace iss {
 namespace {
@@ -108,6 +109,42 @@ TEST(Ss411Firmware, SensorCarriesTheSeamOffset) {
     EXPECT_EQ(r[1]["data"], "03");
     EXPECT_EQ(r[2]["ack"], true);
     EXPECT_EQ(r[3]["fields"]["seam_px"].get<double>(), -0.125);
+}
+
+// The unit's peak model (docs/ICD.md PEAK_MODEL): the generated constants by default,
+// range-checked (c4 > 0, 0.5 <= umax <= 8 px), read back as sent, and in the
+// configuration's CRC (SAVE_CONFIG, then a restart from flash: CONFIG from_flash).
+TEST(Ss411Firmware, PeakModelIsAConfigurationItem) {
+    const std::string set = "APP_COMMAND id=9 e=-0.3 c4=0.5 c5=-0.2 f=0.9 k=0.1 umax2=4 umax=";
+    const auto rep = run(write_script("fw_peak.nsp", "at 20ms APP_TELEMETRY id=4\n"
+                                                     "at 30ms " + set + "8.5 c1=0.05 c2=-0.3\n"
+                                                     "at 40ms APP_COMMAND id=9 e=-0.3 c4=-0.5 c5=-0.2 f=0.9 k=0.1 umax2=4 umax=2 c1=0.05 c2=-0.3\n"
+                                                     "at 50ms " + set + "2 c1=0.05 c2=-0.3\n"
+                                                     "at 60ms APP_TELEMETRY id=4\n"
+                                                     "at 70ms APP_COMMAND id=7\n"
+                                                     "at 80ms APP_TELEMETRY id=4\n"),
+                         0.1);
+    const auto r = replies(rep);
+    ASSERT_EQ(r.size(), 7u) << rep["packets"].dump(1);
+    const auto& d = r[0]["fields"];
+    EXPECT_EQ(d["item"], "PEAK_MODEL");
+    EXPECT_EQ(d["c1"].get<double>(), PEAK_C1);
+    EXPECT_EQ(d["c2"].get<double>(), PEAK_C2);
+    EXPECT_EQ(d["c4"].get<double>(), PEAK_C4);
+    EXPECT_EQ(d["c5"].get<double>(), PEAK_C5);
+    EXPECT_EQ(d["umax"].get<double>(), PEAK_UMAX);
+    EXPECT_EQ(d["umax2"].get<double>(), PEAK_UMAX2);
+    EXPECT_EQ(d["k"].get<double>(), static_cast<float>(PEAK_C1 / PEAK_C4)) << "K = c1 / c4";
+    EXPECT_EQ(r[1]["ack"], false) << "umax above 8 px";
+    EXPECT_EQ(r[1]["data"], "03");
+    EXPECT_EQ(r[2]["ack"], false) << "c4 not positive";
+    EXPECT_EQ(r[3]["ack"], true);
+    const auto& s = r[4]["fields"];
+    EXPECT_EQ(s["umax"].get<double>(), 2.0);
+    EXPECT_EQ(s["c4"].get<double>(), 0.5);
+    EXPECT_EQ(s["e"].get<double>(), static_cast<float>(-0.3));
+    EXPECT_EQ(r[5]["ack"], true) << "DEFAULTS";
+    EXPECT_EQ(r[6]["fields"]["c4"].get<double>(), PEAK_C4) << "DEFAULTS restores the generated model";
 }
 
 TEST(Ss411Firmware, PatchIsCheckedByCrcAndReadBack) {
