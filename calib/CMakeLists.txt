@@ -13,5 +13,5 @@ target_include_directories(ss411_calibration PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ss411_calibration PUBLIC iss8051_ss411 Eigen3::Eigen fmt::fmt)
 
 add_executable(ss411_cal ss411_cal.cpp)
-target_link_libraries(ss411_cal PRIVATE ss411_calibration ss411_reference CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(ss411_cal PRIVATE ss411_calibration ss411_reference peak_fit CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS ss411_cal RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

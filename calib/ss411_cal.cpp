@@ -24,6 +24,7 @@
 
 #include "calibration.h"
 #include "io/input_error.h"
+#include "peak_fit.h"
 #include "reference.h"
 #include "ss411/adc_images.h"
 #include "ss411/detector.h"
@@ -37,6 +38,7 @@ using iss::cal::Measurement;
 using iss::optics::SensorParams;
 using iss::optics::Vec3;
 using nlohmann::json;
+using PeakShape = ss411::PeakModel;
 
 namespace {
 
@@ -116,11 +118,56 @@ std::string sensor_command(const SensorParams& p) {
                        p.h, p.rho_x, p.rho_y, p.psi, p.phi, p.n_glass, p.pitch, p.d_x, p.d_y, p.seam_shift_px);
 }
 
+// The PEAK_MODEL item (docs/ICD.md): the coefficients rounded to the firmware's floats,
+// and the NLSQ's K = c1 / c4, E = c2 - K c5, F = 1 - K, U_MAX^2 derived from those in
+// double, then rounded (the firmware stores what it is sent).
+struct PeakItem {
+    double e, c4, c5, f, k, umax2, umax, c1, c2;
+};
+PeakItem peak_item(const PeakShape& m) {
+    auto fl = [](double v) { return static_cast<double>(static_cast<float>(v)); };
+    PeakItem p{};
+    p.c1 = fl(m.c1);
+    p.c2 = fl(m.c2);
+    p.c4 = fl(m.c4);
+    p.c5 = fl(m.c5);
+    p.umax = fl(m.umax);
+    const double k = p.c1 / p.c4;
+    p.k = fl(k);
+    p.e = fl(p.c2 - k * p.c5);
+    p.f = fl(1 - k);
+    p.umax2 = fl(p.umax * p.umax);
+    return p;
+}
+PeakShape as_float(const PeakShape& m) {
+    const PeakItem p = peak_item(m);
+    return {p.c1, p.c2, p.c4, p.c5, p.umax};
+}
+std::string peak_command(const PeakShape& m) {
+    const PeakItem p = peak_item(m);
+    return fmt::format("APP_COMMAND id=9 e={:.9g} c4={:.9g} c5={:.9g} f={:.9g} k={:.9g} umax2={:.9g} umax={:.9g} c1={:.9g} "
+                       "c2={:.9g}",
+                       p.e, p.c4, p.c5, p.f, p.k, p.umax2, p.umax, p.c1, p.c2);
+}
+PeakShape peak_from_fields(const json& f) {
+    return {f.at("c1").get<double>(), f.at("c2").get<double>(), f.at("c4").get<double>(), f.at("c5").get<double>(),
+            f.at("umax").get<double>()};
+}
+// What the firmware holds equals what peak_item sends (all nine values).
+bool peak_fields_match(const json& f, const PeakShape& m) {
+    const PeakItem p = peak_item(m);
+    return f.at("e").get<double>() == p.e && f.at("c4").get<double>() == p.c4 && f.at("c5").get<double>() == p.c5 &&
+           f.at("f").get<double>() == p.f && f.at("k").get<double>() == p.k && f.at("umax2").get<double>() == p.umax2 &&
+           f.at("umax").get<double>() == p.umax && f.at("c1").get<double>() == p.c1 && f.at("c2").get<double>() == p.c2;
+}
+
 // ---------------------------------------------------------------- collect
 
 struct Collected {
     std::vector<Measurement> points;     // one per scene frame, in frame order
     SensorParams constants;              // as the firmware reported them (APP_TELEMETRY SENSOR)
+    PeakShape peak = PeakShape::nominal();  // ... and its peak model (APP_TELEMETRY PEAK_MODEL)
+    json peak_fields;
     bool from_flash = false;
     size_t replies = 0;
     double max_reported_m_diff = 0;      // |recovered - reported| m, pixels
@@ -142,8 +189,8 @@ Collected collect(const Tools& t, const std::string& image, const std::string& f
     const std::string script = work + "/" + tag + ".nsp", report = work + "/" + tag + "-report.json";
     spit(script, fmt::format("# ss411_cal collect: one measurement per frame, the constants read back\n"
                              "per-frame SYNC\nper-frame offset {:.3f}ms SUN_VECTOR\n"
-                             "at {}ms APP_TELEMETRY id=3\nat {}ms APP_TELEMETRY id=1\n",
-                             (period - 0.012) * 1e3, kTelemetryAtS * 1e3, kTelemetryAtS * 1e3 + 5));
+                             "at {}ms APP_TELEMETRY id=3\nat {}ms APP_TELEMETRY id=1\nat {}ms APP_TELEMETRY id=4\n",
+                             (period - 0.012) * 1e3, kTelemetryAtS * 1e3, kTelemetryAtS * 1e3 + 5, kTelemetryAtS * 1e3 + 10));
     const auto cycles = static_cast<uint64_t>(kSysclkHz * period * (static_cast<double>(n) + 0.05));
     std::string cmd = fmt::format("{} run {} --frames {} --frame-period {} --max-cycles {} --quiet --report {} --nsp-script {} "
                                   "--detector-seed {}",
@@ -165,6 +212,9 @@ Collected collect(const Tools& t, const std::string& image, const std::string& f
             have_constants = true;
         } else if (cmdname == "APP_TELEMETRY" && f.value("id", 0) == 1) {
             c.from_flash = f.value("from_flash", 0) == 1;
+        } else if (cmdname == "APP_TELEMETRY" && f.value("id", 0) == 4) {
+            c.peak = peak_from_fields(f);
+            c.peak_fields = f;
         }
     }
     if (!have_constants) throw std::runtime_error(fmt::format("{}: no SENSOR read-back in the run", report));
@@ -219,17 +269,19 @@ Collected collect(const Tools& t, const std::string& image, const std::string& f
 struct Uploaded {
     std::string image;
     SensorParams readback;
+    json peak_readback;
     bool acked = false;
 };
 
 // APP_COMMAND SENSOR with the fitted constants, SAVE_CONFIG, then the read-back; the
 // flash at the stop is the new image (its configuration page holds the constants).
-Uploaded upload(const Tools& t, const std::string& image, const SensorParams& s, const std::string& work,
-                const std::string& out_image) {
+Uploaded upload(const Tools& t, const std::string& image, const SensorParams& s, const PeakShape& peak,
+                const std::string& work, const std::string& out_image) {
     const std::string script = work + "/upload.nsp", report = work + "/upload-report.json";
-    spit(script, fmt::format("# ss411_cal upload: the fitted sensor constants, saved to flash\n"
-                             "at 100ms {}\nat 150ms APP_COMMAND id=4 timeout=200ms\nat 400ms APP_TELEMETRY id=3\n",
-                             sensor_command(s)));
+    spit(script, fmt::format("# ss411_cal upload: the fitted sensor constants and peak model, saved to flash\n"
+                             "at 100ms {}\nat 120ms {}\nat 150ms APP_COMMAND id=4 timeout=200ms\nat 400ms APP_TELEMETRY id=3\n"
+                             "at 410ms APP_TELEMETRY id=4\n",
+                             sensor_command(s), peak_command(peak)));
     const auto cycles = static_cast<uint64_t>(kSysclkHz * 0.5);
     run(fmt::format("{} run {} --board --quiet --nsp-script {} --max-cycles {} --report {} --flash-out {}", q(t.iss), q(image),
                     q(script), cycles, q(report), q(out_image)),
@@ -246,14 +298,143 @@ Uploaded upload(const Tools& t, const std::string& image, const SensorParams& s,
         if (txt.find("APP_COMMAND") != std::string::npos && p.value("reply", "") == "ack") ++acks;
     }
     for (const json& p : r.at("packets"))
-        if (p.value("dir", "") == "from_chip" && p.value("command", "") == "APP_TELEMETRY" && p.contains("fields") &&
-            p["fields"].value("id", 0) == 3) {
-            u.readback = sensor_from_fields(p["fields"], SensorParams{});
-            have = true;
+        if (p.value("dir", "") == "from_chip" && p.value("command", "") == "APP_TELEMETRY" && p.contains("fields")) {
+            if (p["fields"].value("id", 0) == 3) {
+                u.readback = sensor_from_fields(p["fields"], SensorParams{});
+                have = true;
+            } else if (p["fields"].value("id", 0) == 4) {
+                u.peak_readback = p["fields"];
+            }
         }
-    u.acked = acks == 2 && have;
-    if (!u.acked) throw std::runtime_error(fmt::format("upload: {} of 2 commands acknowledged (report {})", acks, report));
+    u.acked = acks == 3 && have && !u.peak_readback.is_null();
+    if (!u.acked) throw std::runtime_error(fmt::format("upload: {} of 3 commands acknowledged (report {})", acks, report));
     return u;
+}
+
+// ---------------------------------------------------------------- the line shape
+
+// The unit's line shape from its calibration images (docs/CALIBRATION.md "Line shape"):
+// in each ADC image of the calibration run, the four lines where the firmware's fit puts
+// them (the off-line reference with the constants and peak model the firmware ran with:
+// its background and pair positions, +- half the spacing; the reference has no residual
+// check, so a unit whose lines the nominal model fits too poorly for the firmware's
+// check still gives them); every line whose +-kWindow
+// pixel window is inside the array, clear of the other lines' windows and of the joint
+// at 127.5, enters the joint fit of the shared shape with each line's own position and
+// amplitude (iss::peakfit::fit_shape_from_images: no truth, no geometry).
+struct ShapeResult {
+    iss::peakfit::ImageShapeFit fit;
+    PeakShape model;             // the fitted coefficients (double)
+    size_t images = 0, lines = 0;
+    double fwhm_px = 0;          // of the fitted model
+    double start_rms = 0;        // rms residual (counts) of the start model, positions and amplitudes fitted
+};
+constexpr int kShapeWindow = 4;
+
+// The image behind each point of a run: the acquisition its estimate came from, or (no
+// estimate: a fault) the last acquisition of its scene frame.
+std::vector<const ss411::AdcRecord*> image_per_point(const std::vector<Measurement>& pts, const std::vector<ss411::AdcRecord>& ims) {
+    std::map<uint64_t, const ss411::AdcRecord*> by_acq, by_frame;
+    for (const auto& im : ims) {
+        by_acq[im.index] = &im;
+        by_frame[im.frame] = &im;
+    }
+    std::vector<const ss411::AdcRecord*> out(pts.size(), nullptr);
+    for (size_t i = 0; i < pts.size(); ++i) {
+        auto it = pts[i].acquisition ? by_acq.find(pts[i].acquisition) : by_acq.end();
+        if (it == by_acq.end()) it = by_frame.find(pts[i].index);
+        if (it != by_acq.end() && it != by_frame.end()) out[i] = it->second;
+    }
+    return out;
+}
+
+double model_fwhm(const iss::peakfit::PeakModel& m) {
+    double lo = 0, hi = m.umax;  // I(0) = 1, decreasing to 0 at umax
+    for (int i = 0; i < 60; ++i) {
+        const double mid = (lo + hi) / 2;
+        (m.value(mid) > 0.5 ? lo : hi) = mid;
+    }
+    return 2 * lo;
+}
+
+iss::peakfit::PeakModel to_fit_model(const PeakShape& p) {
+    iss::peakfit::PeakModel m;
+    m.c = {p.c1, p.c2, 1, p.c4, p.c5, 1};
+    m.umax = p.umax;
+    return m;
+}
+
+ShapeResult fit_unit_shape(const std::vector<Measurement>& pts, const std::string& images_path, const SensorParams& constants,
+                           const PeakShape& start) {
+    const auto records = ss411::read_adc_images(images_path);
+    const auto ims = image_per_point(pts, records);
+    ss411::Params rp;
+    rp.sensor = constants;
+    rp.peak = start;
+    const double sx = 2 * constants.d_x / (constants.pitch * std::cos(constants.psi));
+    const double sy = 2 * constants.d_y / (constants.pitch * std::sin(constants.psi));
+    std::vector<iss::peakfit::ImageLine> lines;
+    ShapeResult r;
+    for (const ss411::AdcRecord* imp : ims) {
+        if (!imp) continue;
+        const ss411::AdcRecord& im = *imp;
+        const ss411::Result res = ss411::process(im.codes, rp, ss411::Precision::Double);
+        if (!res.valid()) continue;
+        ++r.images;
+        const std::array<double, 4> c{res.m_x - sx / 2, res.m_x + sx / 2, res.m_y - sy / 2, res.m_y + sy / 2};
+        for (int j = 0; j < 4; ++j) {
+            const int first = static_cast<int>(std::lround(c[j])) - kShapeWindow, last = first + 2 * kShapeWindow;
+            bool clear = first >= 0 && last <= 255 && !(first <= 127 && last >= 128);
+            for (int o = 0; o < 4 && clear; ++o)
+                if (o != j && std::abs(c[o] - c[j]) < 2 * kShapeWindow + 1) clear = false;
+            if (!clear) continue;
+            iss::peakfit::ImageLine l;
+            l.first = first;
+            for (int k = first; k <= last; ++k)
+                l.y.push_back(static_cast<double>(im.codes[static_cast<size_t>(k)]) - static_cast<double>(res.bg));
+            l.position = c[j];
+            l.amplitude = std::max(1.0, l.y[static_cast<size_t>(kShapeWindow)]);
+            lines.push_back(std::move(l));
+        }
+    }
+    r.lines = lines.size();
+    if (lines.size() < 20) throw std::runtime_error(fmt::format("line shape: only {} isolated lines in {}", lines.size(), images_path));
+    // the start model's own residual (positions and amplitudes fitted, the shape held)
+    const auto held = iss::peakfit::fit_shape_from_images(lines, to_fit_model(start), start.umax, start.umax, 0);
+    r.start_rms = held.rms_counts;
+    r.fit = iss::peakfit::fit_shape_from_images(lines, to_fit_model(start), 0.6, kShapeWindow - 0.05);
+    if (!r.fit.valid || !iss::peakfit::line_shape_ok(r.fit.model))
+        throw std::runtime_error("line shape: no valid model (positive denominator and numerator inside the support)");
+    r.model = {r.fit.model.c[0], r.fit.model.c[1], r.fit.model.c[3], r.fit.model.c[4], r.fit.model.umax};
+    r.fwhm_px = model_fwhm(r.fit.model);
+    return r;
+}
+
+// What the firmware would have measured with `constants` and `peak` (the off-line
+// reference on the run's images): the measurements with the reference's estimate and
+// pair positions instead (m_x, m_y as the NLSQ found them when constants has no seam
+// correction, as in the calibration run), valid where the reference has a fix.
+std::vector<Measurement> reprocessed(const std::vector<Measurement>& pts, const std::string& images_path,
+                                     const SensorParams& constants, const PeakShape& peak) {
+    ss411::Params rp;
+    rp.sensor = constants;
+    rp.peak = peak;
+    const auto records = ss411::read_adc_images(images_path);
+    const auto ims = image_per_point(pts, records);
+    std::vector<Measurement> out = pts;
+    for (size_t i = 0; i < out.size(); ++i) {
+        Measurement& m = out[i];
+        m.valid = false;
+        if (!ims[i]) continue;
+        const ss411::Result res = ss411::process(ims[i]->codes, rp, ss411::Precision::Double);
+        m.valid = res.valid();
+        if (!m.valid) continue;
+        m.estimate = res.s0;
+        m.m_x = res.m_x;
+        m.m_y = res.m_y;
+        m.image_type = res.type;
+    }
+    return out;
 }
 
 // ---------------------------------------------------------------- figures
@@ -439,6 +620,8 @@ struct CampaignOptions {
     double check_cal = 0, check_val = 0, check_ref = 0;  // figures to assert (0: none)
     bool ideal_detector = false;       // noiseless, no fixed pattern, no seam (for comparison)
     bool fit_seam = true;              // the seam offset is fitted and uploaded (else it stays 0)
+    bool fit_shape = true;             // the line shape is fitted from the calibration images and uploaded
+    double slit_width_um = 0;          // frames generate --slit-width (0: the generator's default)
     std::string detector_seam;         // iss8051 run --detector-seam (empty: the default seam)
     double check_truth = 0;            // validation vs the true direction (simulation), deg
     double check_sigmas = 0;           // every fitted parameter within this many sigma of the truth
@@ -480,8 +663,9 @@ int campaign(const Tools& t, const CampaignOptions& o) {
         spit(w + "/validation.joints", iss::rig::format_sequence(val_seq));
         for (const char* tag : {"calibration", "validation"}) {
             const std::string f = w + "/" + tag + ".frames";
-            run(fmt::format("{} frames generate --rig {} --joints {} --perturb {} --seed {} --out {}", q(t.iss), q(rig_path),
-                            q(w + "/" + tag + ".joints"), o.perturb, o.seed, q(f)),
+            run(fmt::format("{} frames generate --rig {} --joints {} --perturb {} --seed {} --out {}{}", q(t.iss), q(rig_path),
+                            q(w + "/" + tag + ".joints"), o.perturb, o.seed, q(f),
+                            o.slit_width_um > 0 ? fmt::format(" --slit-width {}", o.slit_width_um) : std::string()),
                 w + "/" + tag + "-generate.log");
         }
         cal_frames = w + "/calibration.frames";
@@ -507,31 +691,70 @@ int campaign(const Tools& t, const CampaignOptions& o) {
                                   w + "/calibration-images.txt", o.ideal_detector, o.detector_seam);
     const bool rig_mode = cal.points.empty() || cal.points[0].joints.has_value();
     CalParams start{cal.constants, {}};
-    const FitResult fr = iss::cal::fit(cal.points, axes, rig_mode ? FitMode::Rig : FitMode::Truth, start, o.fit_seam);
+    const FitMode mode = rig_mode ? FitMode::Rig : FitMode::Truth;
+    // 2a. Geometry with the shape the firmware ran with (the nominal one), then the unit's
+    // line shape from the calibration images, then the geometry again on the pair
+    // positions the fitted shape gives (the off-line reference on the same images).
+    // A unit whose lines the nominal model fits too poorly may have no on-line fix at all
+    // (the firmware's residual check, fault 9): then only the images serve.
+    std::optional<FitResult> fr0;
+    size_t online_fixes = 0;
+    for (const Measurement& m : cal.points) online_fixes += m.valid;
+    if (online_fixes >= 2 * iss::cal::kParamCount || !o.fit_shape)
+        fr0 = iss::cal::fit(cal.points, axes, mode, start, o.fit_seam);
+    const std::string cal_images = w + "/calibration-images.txt";
+    std::optional<ShapeResult> shape;
+    PeakShape peak = cal.peak;
+    std::vector<Measurement> calp = cal.points;
+    std::optional<FitResult> fr_nom_off;  // the nominal shape off-line (the reference on the images)
+    if (o.fit_shape) {
+        shape = fit_unit_shape(cal.points, cal_images, cal.constants, cal.peak);
+        peak = as_float(shape->model);
+        calp = reprocessed(cal.points, cal_images, cal.constants, peak);
+        try {
+            fr_nom_off = iss::cal::fit(reprocessed(cal.points, cal_images, cal.constants, cal.peak), axes, mode, start, o.fit_seam);
+        } catch (const std::exception&) {
+        }
+    }
+    const FitResult fr = shape ? iss::cal::fit(calp, axes, mode, start, o.fit_seam) : *fr0;
     std::vector<double> before = iss::cal::errors_against(cal.points, axes, rig_mode ? std::optional<iss::rig::LabParams>(iss::rig::LabParams{}) : std::nullopt);
     std::vector<Vec3> before_truth(cal.points.size());
     for (size_t i = 0; i < cal.points.size(); ++i)
         before_truth[i] = rig_mode && cal.points[i].joints ? iss::rig::sun_in_sensor(axes, {}, *cal.points[i].joints)
                                                            : cal.points[i].truth.value_or(Vec3{0, 0, 1});
     const auto st_before = stats_of(cal.points, before, before_truth);
-    write_points(w + "/calibration-residuals.csv", cal.points, fr.model_truth, fr.residual_deg);
+    write_points(w + "/calibration-residuals.csv", calp, fr.model_truth, fr.residual_deg);
     fmt::print("\ncalibration: {} points, {} fixes used; firmware constants {} ; m recovered vs reported max {:.2e} px\n",
                cal.points.size(), fr.used, cal.from_flash ? "from flash" : "built in", cal.max_reported_m_diff);
     fmt::print("fit ({} parameters, Eigen LevenbergMarquardt): status {}, {} iterations, cond(J^T J) {:.2e}\n",
                std::count(fr.fitted.begin(), fr.fitted.end(), true), fr.status, fr.iterations, fr.condition);
     print_params(fr.params, fr.sigma, fr.fitted, truth);
+    if (shape) {
+        const auto& f = shape->fit;
+        fmt::print("line shape (eq. 18) from {} isolated lines in {} calibration images, jointly with each line's position and "
+                   "amplitude ({} rounds):\n"
+                   "  fitted: c1 {:+.6e} c2 {:+.6e} c4 {:+.6e} c5 {:+.6e} U_MAX {:.4f} px, FWHM {:.3f} px (nominal model {:.3f})\n"
+                   "  pixel residual rms {:.2f} counts (the firmware's model, positions and amplitudes fitted: {:.2f})\n"
+                   "  geometry fit with the nominal shape: residual {:.4f} deg on the {} on-line fixes, {:.4f} off-line; "
+                   "refitted on the fitted shape's positions: {:.4f}\n",
+                   shape->lines, shape->images, f.rounds, shape->model.c1, shape->model.c2, shape->model.c4, shape->model.c5,
+                   shape->model.umax, shape->fwhm_px, model_fwhm(to_fit_model(cal.peak)), f.rms_counts, shape->start_rms,
+                   fr0 ? fr0->stats.weighted_mean_deg : NAN, online_fixes,
+                   fr_nom_off ? fr_nom_off->stats.weighted_mean_deg : NAN, fr.stats.weighted_mean_deg);
+    }
 
     // 3. Upload, save, restart.
     const SensorParams uploaded = as_float(fr.params.sensor);
-    const Uploaded up = upload(t, t.image, fr.params.sensor, w, w + "/ss411_cal.ihx");
-    const bool readback_ok = up.readback.h == uploaded.h && up.readback.rho_x == uploaded.rho_x &&
+    const Uploaded up = upload(t, t.image, fr.params.sensor, peak, w, w + "/ss411_cal.ihx");
+    const bool readback_ok = peak_fields_match(up.peak_readback, peak) && up.readback.h == uploaded.h && up.readback.rho_x == uploaded.rho_x &&
                              up.readback.rho_y == uploaded.rho_y && up.readback.psi == uploaded.psi &&
                              up.readback.phi == uploaded.phi && up.readback.seam_shift_px == uploaded.seam_shift_px;
 
     // 4. Validation on the flashed image after a restart (a new run from its flash).
     const std::string dump = w + "/validation-images.txt";
     const Collected val = collect(t, up.image, val_frames, o.period, w, "validation", o.detector_seed + 1, dump, o.ideal_detector, o.detector_seam);
-    const bool val_constants_ok = val.constants.h == uploaded.h && val.constants.rho_x == uploaded.rho_x &&
+    const bool val_constants_ok = !val.peak_fields.is_null() && peak_fields_match(val.peak_fields, peak) &&
+                                  val.constants.h == uploaded.h && val.constants.rho_x == uploaded.rho_x &&
                                   val.constants.psi == uploaded.psi && val.constants.phi == uploaded.phi &&
                                   val.constants.seam_shift_px == uploaded.seam_shift_px;
     const iss::FrameSet val_set = iss::read_frames(val_frames);
@@ -554,6 +777,7 @@ int campaign(const Tools& t, const CampaignOptions& o) {
     // validation images with the uploaded constants, against the on-line estimates.
     ss411::Params rp;
     rp.sensor = uploaded;
+    rp.peak = peak;
     const auto images = ss411::read_adc_images(dump);
     std::map<uint64_t, const ss411::AdcRecord*> by_fw;
     for (const auto& im : images) by_fw[im.index] = &im;
@@ -580,13 +804,26 @@ int campaign(const Tools& t, const CampaignOptions& o) {
         }
     }
 
+    // The nominal shape's validation, off-line: the validation images through the
+    // reference with the nominal peak model and the constants fitted on it (what the
+    // unit would do without its line shape), against the rig fitted on it.
+    std::optional<iss::optics::ErrorStats> val_nom_off;
+    if (fr_nom_off) {
+        const auto vn = reprocessed(val.points, dump, as_float(fr_nom_off->params.sensor), cal.peak);
+        const auto err = iss::cal::errors_against(vn, axes, val_rig ? std::optional(fr_nom_off->params.lab) : std::nullopt);
+        std::vector<Vec3> tr(vn.size());
+        for (size_t i = 0; i < vn.size(); ++i)
+            tr[i] = val_rig ? iss::rig::sun_in_sensor(axes, fr_nom_off->params.lab, *vn[i].joints) : vn[i].truth.value_or(Vec3{0, 0, 1});
+        val_nom_off = stats_of(vn, err, tr);
+    }
+
     // 6. The seam (Figure 14a) in the calibration residuals.
-    const json seam_fit = seam_table(cal.points, fr.params.sensor, fr.model_truth, fr.residual_deg);
+    const json seam_fit = seam_table(calp, fr.params.sensor, fr.model_truth, fr.residual_deg);
     json seam_true;
     if (truth) {
         std::vector<Vec3> tr(cal.points.size());
         for (size_t i = 0; i < cal.points.size(); ++i) tr[i] = cal.points[i].truth.value_or(Vec3{0, 0, 1});
-        seam_true = seam_table(cal.points, truth->sensor, tr, fr.residual_deg);
+        seam_true = seam_table(calp, truth->sensor, tr, fr.residual_deg);
     }
 
     const json spacing = spacing_table(cal.points, cal_set, w + "/calibration-images.txt", fr.params.sensor.seam_shift_px);
@@ -597,7 +834,7 @@ int campaign(const Tools& t, const CampaignOptions& o) {
     std::optional<FitResult> oracle;
     std::optional<iss::optics::ErrorStats> oracle_val;
     if (rig_mode && truth) {
-        oracle = iss::cal::fit(cal.points, axes, FitMode::Truth, start, o.fit_seam);
+        oracle = iss::cal::fit(calp, axes, FitMode::Truth, start, o.fit_seam);
         std::vector<iss::optics::ErrorSample> s;
         for (const Measurement& m : val.points) {
             if (!m.valid || !m.truth) continue;
@@ -613,6 +850,10 @@ int campaign(const Tools& t, const CampaignOptions& o) {
         fmt::print("  {:48} {:8.4f} {:8.4f} {:8.4f} {:8.4f}  {}\n", name, s.weighted_mean_deg, s.rms_deg, s.p95_deg, s.max_deg, note);
     };
     row(fmt::format("calibration, stock constants ({} pts)", st_before.count), st_before, "");
+    if (shape && fr0) row("calibration residual, nominal line shape, on-line", fr0->stats, "(before the shape fit)");
+    if (shape && !fr0) fmt::print("  calibration, nominal line shape, on-line: {} fixes of {} (no fit)\n", online_fixes, cal.points.size());
+    if (fr_nom_off) row("calibration residual, nominal shape, off-line", fr_nom_off->stats, "(the reference on the images)");
+    if (val_nom_off) row("validation off-line, nominal shape and its fit", *val_nom_off, "(vs the fitted rig)");
     row(fmt::format("calibration residual, fitted ({} pts)", fr.stats.count), fr.stats, "0.12 / <= 0.04");
     row(fmt::format("validation on-line vs fitted {} ({} pts)", val_rig ? "rig" : "truth", st_val.count), st_val, "0.16 / <= 0.05");
     row(fmt::format("validation on-line vs true direction"), st_val_true, "(simulation only)");
@@ -651,7 +892,10 @@ int campaign(const Tools& t, const CampaignOptions& o) {
                   {"condition", fr.condition},
                   {"stock", stats_json(st_before)},
                   {"residual", stats_json(fr.stats)},
-                  {"fitted", params_json(fr.params, &fr.sigma)}}},
+                  {"fitted", params_json(fr.params, &fr.sigma)},
+                  {"online_fixes", online_fixes},
+                  {"residual_nominal_shape", fr0 ? stats_json(fr0->stats) : json()},
+                  {"residual_nominal_shape_offline", fr_nom_off ? stats_json(fr_nom_off->stats) : json()}}},
                 {"validation",
                  {{"frames", val_frames},
                   {"points", val.points.size()},
@@ -662,6 +906,15 @@ int campaign(const Tools& t, const CampaignOptions& o) {
                 {"offline_reference", {{"images", ref_n}, {"max_deg", ref_max}, {"missing", ref_missing}}},
                 {"seam", {{"fitted", seam_fit}, {"true", seam_true}, {"spacing", spacing}}}};
     if (truth) out["truth"] = params_json(*truth, nullptr);
+    {
+        const PeakItem pi = peak_item(peak);
+        out["peak_model"] = {{"fitted", shape.has_value()}, {"c1", pi.c1}, {"c2", pi.c2}, {"c4", pi.c4}, {"c5", pi.c5},
+                             {"umax", pi.umax}, {"k", pi.k}, {"e", pi.e}, {"f", pi.f}, {"umax2", pi.umax2}};
+        if (shape)
+            out["peak_model"].update({{"lines", shape->lines}, {"images", shape->images}, {"fwhm_px", shape->fwhm_px},
+                                      {"rms_counts", shape->fit.rms_counts}, {"nominal_rms_counts", shape->start_rms},
+                                      {"rounds", shape->fit.rounds}});
+    }
     if (oracle)
         out["simulation_sensor_only"] = {{"residual", stats_json(oracle->stats)},
                                          {"validation_vs_truth", stats_json(*oracle_val)},
@@ -769,6 +1022,9 @@ int main(int argc, char** argv) {
     camp->add_flag("--ideal-detector", co.ideal_detector, "a noiseless detector without fixed pattern or seam (to measure their share)");
     camp->add_option("--detector-seam", co.detector_seam, "the simulated detector's seam GAIN,OFFSET_V,SHIFT_PX,ELONGATION_PX (iss8051 run --detector-seam)");
     camp->add_flag("--no-seam{false}", co.fit_seam, "do not fit the seam offset (the firmware's seam correction stays off)");
+    camp->add_flag("--no-shape{false}", co.fit_shape, "do not fit the line shape (the firmware keeps its nominal peak model)");
+    camp->add_option("--slit-width", co.slit_width_um, "the unit's slit width, micrometres (frames generate --slit-width; "
+                     "default 135: 3.0 px lines; 52: 1.3 px)")->check(CLI::Range(1.0, 1000.0));
     camp->add_option("--check-truth", co.check_truth, "exit 1 if the weighted validation error vs the true direction exceeds this (deg; simulation)");
     camp->add_option("--check-sigmas", co.check_sigmas, "exit 1 if a fitted sensor or lab parameter (not the seam) is further than this many sigma from the truth (simulation)");
     camp->add_option("--json", co.json_out, "the campaign's figures (default WORK/campaign.json)");
@@ -811,7 +1067,7 @@ int main(int argc, char** argv) {
         } else if (*upc) {
             fs::create_directories(work);
             const CalParams p = params_from_json(json::parse(slurp(fit_json)).at("fitted"), CalParams{});
-            const Uploaded u = upload(tools, tools.image, p.sensor, work, out);
+            const Uploaded u = upload(tools, tools.image, p.sensor, PeakShape::nominal(), work, out);
             fmt::print("uploaded and saved: {}\nread back: {}\n", u.image, u.readback.to_string());
         } else if (*camp) {
             return campaign(tools, co);

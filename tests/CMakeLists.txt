@@ -171,6 +171,17 @@ if(ISS8051_HAVE_CAL AND ISS8051_BUILD_FIRMWARE)
                    --check-truth 0.04 --check-sigmas 3.5)
   set_tests_properties(cal_campaign PROPERTIES TIMEOUT 300)
 endif()
+# ... and a unit with 1.3 px lines (slit 52 um instead of 135: docs/CALIBRATION.md "Line
+# shape"): the nominal peak model fails the firmware's residual check on every frame; the
+# unit's shape fitted from its calibration images, uploaded with the constants, holds the
+# targets (measured 0.021 / 0.022 / 0.030 deg, off-line 0.00003).
+if(ISS8051_HAVE_CAL AND ISS8051_BUILD_FIRMWARE)
+  add_test(NAME cal_campaign_narrow_lines
+           COMMAND $<TARGET_FILE:ss411_cal> --iss $<TARGET_FILE:iss8051> --image ${SS411_ASM_IHX}
+                   campaign --work ${PROJECT_BINARY_DIR}/cal-test-narrow --calibration 150 --validation 40 --slit-width 52
+                   --check-calibration 0.04 --check-validation 0.04 --check-reference 0.001 --check-truth 0.05)
+  set_tests_properties(cal_campaign_narrow_lines PROPERTIES TIMEOUT 300)
+endif()
 # ... and on frames made elsewhere (no rig: truth vectors only, the five sensor parameters).
 if(ISS8051_HAVE_CAL AND ISS8051_BUILD_FIRMWARE)
   set(_cal_ext ${PROJECT_BINARY_DIR}/cal-test-ext)

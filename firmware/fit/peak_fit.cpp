@@ -346,6 +346,288 @@ FitOutcome fit_with_support_search(const std::vector<Sample>& s, double lo, doub
     return result;
 }
 
+namespace {
+
+// How far a line may move from its start in the fits below, pixels: its window is
+// wider, and a line that leaves it would have no pixels left to bring it back.
+constexpr double kLineReach = 1.5;
+
+// Gauss-Newton on one line's position p and amplitude a with the shape held: a few
+// steps of the 2 x 2 normal equations (a shape held, the problem is nearly linear).
+double fit_line(const PeakModel& m, const ImageLine& l, double& p, double& a) {
+    double cost = 0;
+    for (int it = 0; it < 8; ++it) {
+        double saa = 0, sap = 0, spp = 0, ba = 0, bp = 0;
+        cost = 0;
+        for (size_t k = 0; k < l.y.size(); ++k) {
+            const double u = static_cast<double>(l.first + static_cast<int>(k)) - p;
+            const double i = m.value(u), di = -a * m.derivative(u);  // d model / d p
+            const double r = l.y[k] - a * i;
+            cost += r * r;
+            saa += i * i;
+            sap += i * di;
+            spp += di * di;
+            ba += i * r;
+            bp += di * r;
+        }
+        const double det = saa * spp - sap * sap;
+        if (!(det > 0)) break;
+        const double da = (ba * spp - bp * sap) / det, dp = (saa * bp - sap * ba) / det;
+        a += da;
+        p += dp;
+        if (std::abs(p - l.position) > kLineReach) {
+            // left its window (a support too narrow for it): back to its start, held
+            p = l.position;
+            a = l.amplitude;
+            break;
+        }
+        if (std::abs(dp) < 1e-9 && std::abs(da) < 1e-9 * std::abs(a)) break;
+    }
+    return cost;
+}
+
+}  // namespace
+
+// A line's shape as the firmware's NLSQ assumes it: model_ok, its peak at u = 0 (I at
+// most 1.02 on the support: the nominal model's flat top overshoots by 1e-3, a spike
+// would by far more), and a denominator that stays away from 0 (>= 0.05 on the
+// support: no near-pole spike for the fit to exploit). 256 points.
+bool line_shape_ok(const PeakModel& m) {
+    if (!model_ok(m)) return false;
+    for (int k = 1; k < 256; ++k) {
+        const double u = m.umax * k / 256.0;
+        if (m.value(u) > 1.02 || m.denominator(u * u) < 0.05) return false;
+    }
+    return true;
+}
+
+namespace {
+
+double image_cost(const PeakModel& m, const std::vector<ImageLine>& lines, const std::vector<double>& pos,
+                  const std::vector<double>& amp) {
+    double cost = 0;
+    for (size_t i = 0; i < lines.size(); ++i)
+        for (size_t k = 0; k < lines[i].y.size(); ++k) {
+            const double r = lines[i].y[k] - amp[i] * m.value(static_cast<double>(lines[i].first + static_cast<int>(k)) - pos[i]);
+            cost += r * r;
+        }
+    return cost;
+}
+
+// The joint least squares at a fixed U_MAX: Levenberg-Marquardt on (c2, c4, c5) and every
+// line's (amplitude, position) at once, the normal equations reduced to the three shape
+// parameters by the Schur complement of the lines' 2 x 2 blocks (the lines share nothing
+// but the shape). Steps that leave the model's domain (model_ok) are shortened.
+double joint_fixed_support(const std::vector<ImageLine>& lines, double umax, PeakModel& m, std::vector<double>& pos,
+                           std::vector<double>& amp) {
+    const double vmax = umax * umax;
+    double cost = image_cost(m, lines, pos, amp), lambda = 1e-3;
+    const size_t n = lines.size();
+    std::vector<std::array<double, 3>> A(n), g(n);  // per line: A = [aa, ap, pp], g = [ga, gp, -]
+    std::vector<std::array<double, 6>> B(n);        // per line: 2 x 3, row-major
+    for (int it = 0; it < 200; ++it) {
+        std::vector<std::vector<double>> C(3, std::vector<double>(3, 0.0));
+        std::vector<double> h(3, 0.0);
+        for (size_t i = 0; i < n; ++i) {
+            A[i] = {0, 0, 0};
+            g[i] = {0, 0, 0};
+            B[i] = {0, 0, 0, 0, 0, 0};
+            const double a = amp[i];
+            for (size_t k = 0; k < lines[i].y.size(); ++k) {
+                const double u = static_cast<double>(lines[i].first + static_cast<int>(k)) - pos[i], v = u * u;
+                double ji = 0, jp = 0, js[3] = {0, 0, 0}, model = 0;
+                if (v < vmax) {
+                    const double num = m.numerator(v), den = m.denominator(v);
+                    ji = num / den;
+                    model = a * ji;
+                    jp = -a * m.derivative(u);
+                    js[0] = a * v * (1 - v / vmax) / den;
+                    js[1] = -a * num * v * v / (den * den);
+                    js[2] = -a * num * v / (den * den);
+                }
+                const double r = lines[i].y[k] - model;
+                A[i][0] += ji * ji;
+                A[i][1] += ji * jp;
+                A[i][2] += jp * jp;
+                g[i][0] += ji * r;
+                g[i][1] += jp * r;
+                for (int q = 0; q < 3; ++q) {
+                    B[i][q] += ji * js[q];
+                    B[i][3 + q] += jp * js[q];
+                    h[q] += js[q] * r;
+                    for (int t = 0; t < 3; ++t) C[q][t] += js[q] * js[t];
+                }
+            }
+        }
+        bool improved = false;
+        for (int tries = 0; tries < 12 && !improved; ++tries) {
+            // damped blocks, Schur complement
+            std::vector<std::vector<double>> S = C;
+            std::vector<double> rhs = h;
+            for (int q = 0; q < 3; ++q) S[q][q] *= 1 + lambda;
+            std::vector<std::array<double, 4>> inv(n);
+            bool ok = true;
+            for (size_t i = 0; i < n; ++i) {
+                const double aa = A[i][0] * (1 + lambda), pp = A[i][2] * (1 + lambda), ap = A[i][1];
+                const double det = aa * pp - ap * ap;
+                if (!(det > 1e-12 * aa * pp) || !(aa > 0)) {
+                    // a line the support leaves (almost) no pixels of: held this step
+                    inv[i] = {0, 0, 0, 0};
+                    continue;
+                }
+                inv[i] = {pp / det, -ap / det, -ap / det, aa / det};
+                // S -= B^T inv B, rhs -= B^T inv g
+                for (int q = 0; q < 3; ++q) {
+                    const double x0 = inv[i][0] * B[i][q] + inv[i][1] * B[i][3 + q];
+                    const double x1 = inv[i][2] * B[i][q] + inv[i][3] * B[i][3 + q];
+                    for (int t = 0; t < 3; ++t) S[q][t] -= x0 * B[i][t] + x1 * B[i][3 + t];
+                    rhs[q] -= x0 * g[i][0] + x1 * g[i][1];
+                }
+            }
+            if (!ok || !solve_spd(S, rhs)) {
+                lambda *= 10;
+                continue;
+            }
+            PeakModel tm = fixed_model({m.c[1] + rhs[0], m.c[3] + rhs[1], m.c[4] + rhs[2]}, umax);
+            std::vector<double> tp = pos, ta = amp;
+            for (size_t i = 0; i < n; ++i) {
+                const double r0 = g[i][0] - (B[i][0] * rhs[0] + B[i][1] * rhs[1] + B[i][2] * rhs[2]);
+                const double r1 = g[i][1] - (B[i][3] * rhs[0] + B[i][4] * rhs[1] + B[i][5] * rhs[2]);
+                ta[i] += inv[i][0] * r0 + inv[i][1] * r1;
+                tp[i] += inv[i][2] * r0 + inv[i][3] * r1;
+            }
+            bool inside = true;
+            for (size_t i = 0; i < n && inside; ++i) inside = std::abs(tp[i] - lines[i].position) <= kLineReach;
+            const double tc = inside && line_shape_ok(tm) ? image_cost(tm, lines, tp, ta) : std::numeric_limits<double>::infinity();
+            if (tc < cost) {
+                improved = true;
+                const double rel = (cost - tc) / cost;
+                m = tm;
+                pos = tp;
+                amp = ta;
+                cost = tc;
+                lambda = std::max(lambda / 3, 1e-9);
+                if (rel < 1e-10) return cost;
+            } else {
+                lambda *= 4;
+            }
+        }
+        if (!improved) break;
+    }
+    return cost;
+}
+
+}  // namespace
+
+ImageShapeFit fit_shape_from_images(const std::vector<ImageLine>& lines, const PeakModel& start, double umax_lo,
+                                    double umax_hi, int max_rounds) {
+    ImageShapeFit f;
+    f.model = start;
+    f.position.resize(lines.size());
+    f.amplitude.resize(lines.size());
+    size_t pixels = 0;
+    for (size_t i = 0; i < lines.size(); ++i) {
+        f.position[i] = lines[i].position;
+        f.amplitude[i] = lines[i].amplitude;
+        pixels += lines[i].y.size();
+    }
+    if (lines.empty()) return f;
+    for (size_t i = 0; i < lines.size(); ++i) fit_line(f.model, lines[i], f.position[i], f.amplitude[i]);
+    if (max_rounds > 0) {
+        // The joint least squares (all parameters at once) for each U_MAX, and U_MAX by a
+        // scan and golden section. Each start: the best shape so far (at first the
+        // caller's) stretched to the new support, I(u umax_best / umax) (the root moves
+        // with it; the shape stays one the firmware assumes), each line's position and
+        // amplitude refitted to it.
+        struct Sol {
+            PeakModel m;
+            std::vector<double> pos, amp;
+            double cost = std::numeric_limits<double>::infinity();
+        };
+        Sol best{f.model, f.position, f.amplitude, std::numeric_limits<double>::infinity()};
+        auto stretched = [](const PeakModel& m, double umax) {
+            const double s2 = (m.umax / umax) * (m.umax / umax);
+            PeakModel o = m;
+            o.c[0] = m.c[0] * s2 * s2;
+            o.c[1] = m.c[1] * s2;
+            o.c[3] = m.c[3] * s2 * s2;
+            o.c[4] = m.c[4] * s2;
+            o.umax = umax;
+            return o;
+        };
+        // A first candidate from block coordinate descent on the same objective (three
+        // rounds: positions and amplitudes with the shape held, then the shape alone by
+        // fit_with_support_search on the samples (pixel - position, y / amplitude)
+        // weighted by amplitude^2), refined by the joint fit at its U_MAX.
+        {
+            Sol s{f.model, f.position, f.amplitude, 0};
+            bool ok = false;
+            for (int r = 0; r < 3; ++r) {
+                std::vector<Sample> smp;
+                smp.reserve(pixels);
+                for (size_t i = 0; i < lines.size(); ++i) {
+                    if (!(s.amp[i] > 0)) continue;
+                    for (size_t k = 0; k < lines[i].y.size(); ++k)
+                        smp.push_back({static_cast<double>(lines[i].first + static_cast<int>(k)) - s.pos[i], lines[i].y[k] / s.amp[i],
+                                       s.amp[i] * s.amp[i]});
+                }
+                const FitOutcome o = fit_with_support_search(smp, umax_lo, umax_hi);
+                if (!o.valid || !line_shape_ok(o.model)) break;
+                s.m = o.model;
+                ok = true;
+                for (size_t i = 0; i < lines.size(); ++i) fit_line(s.m, lines[i], s.pos[i], s.amp[i]);
+            }
+            if (ok) {
+                s.cost = joint_fixed_support(lines, s.m.umax, s.m, s.pos, s.amp);
+                ++f.rounds;
+                best = s;
+            }
+        }
+        auto eval = [&](double umax) {
+            Sol s{stretched(best.m, umax), best.pos, best.amp, 0};
+            if (!line_shape_ok(s.m)) return std::numeric_limits<double>::infinity();
+            for (size_t i = 0; i < lines.size(); ++i) fit_line(s.m, lines[i], s.pos[i], s.amp[i]);
+            s.cost = joint_fixed_support(lines, umax, s.m, s.pos, s.amp);
+            ++f.rounds;
+            if (s.cost < best.cost) best = s;
+            return s.cost;
+        };
+        const int steps = 24;
+        std::vector<double> grid(steps + 1), cost(steps + 1);
+        size_t bi = 0;
+        for (int i = 0; i <= steps; ++i) {
+            grid[i] = umax_lo + (umax_hi - umax_lo) * i / steps;
+            cost[i] = eval(grid[i]);
+            if (cost[i] < cost[bi]) bi = i;
+        }
+        double a = grid[bi > 0 ? bi - 1 : 0], b = grid[std::min<size_t>(bi + 1, steps)];
+        const double gr = (std::sqrt(5.0) - 1) / 2;
+        double x1 = b - gr * (b - a), x2 = a + gr * (b - a), f1 = eval(x1), f2 = eval(x2);
+        while (b - a > 1e-4) {
+            if (f1 < f2) {
+                b = x2;
+                x2 = x1;
+                f2 = f1;
+                x1 = b - gr * (b - a);
+                f1 = eval(x1);
+            } else {
+                a = x1;
+                x1 = x2;
+                f1 = f2;
+                x2 = a + gr * (b - a);
+                f2 = eval(x2);
+            }
+        }
+        f.model = best.m;
+        f.position = best.pos;
+        f.amplitude = best.amp;
+        f.valid = std::isfinite(best.cost) && line_shape_ok(best.m);
+    }
+    f.cost = image_cost(f.model, lines, f.position, f.amplitude);
+    f.rms_counts = std::sqrt(f.cost / static_cast<double>(pixels));
+    return f;
+}
+
 // ---------------------------------------------------------------- the board's profile
 
 double response_reach_px(const optics::Optics& o) {

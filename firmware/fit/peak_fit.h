@@ -147,6 +147,40 @@ struct PeakFit {
 // model (positive denominator and numerator inside the support) was found.
 PeakFit fit_profile(const optics::SensorParams& sensor, const optics::ProfileConfig& profile, const FitConfig& cfg = {});
 
+// ---------------------------------------------------------------- from a unit's images
+
+// One line in an ADC image, for the self-calibrated shape fit: the background-subtracted
+// pixel values of a window around it (pixels first .. first + y.size() - 1) and a start
+// for its position (pixels) and amplitude (counts).
+struct ImageLine {
+    int first = 0;
+    std::vector<double> y;
+    double position = 0, amplitude = 0;
+};
+struct ImageShapeFit {
+    PeakModel model;          // double precision
+    std::vector<double> position, amplitude;  // per line, at the solution
+    double rms_counts = 0;    // of the pixel residuals
+    double cost = 0;          // sum of squared residuals, counts^2
+    int rounds = 0;           // U_MAX values tried
+    bool valid = false;
+};
+// The shape shared by all lines, fitted jointly with each line's own position and
+// amplitude (no truth, no geometry: a self-calibration): least squares over every
+// window pixel of y - amplitude * I(pixel - position): the joint Levenberg-Marquardt on
+// c2, c4, c5 (c1 from the root at U_MAX) and all lines' amplitudes and positions at once
+// (the Schur complement of the lines' 2 x 2 blocks), for each U_MAX of a scan (25
+// points) and golden section over [umax_lo, umax_hi], each started from the best shape
+// so far stretched to that support; steps must keep line_shape_ok. max_rounds 0: the
+// start model held (only positions and amplitudes fitted: its residual); rounds counts
+// the U_MAX tried.
+ImageShapeFit fit_shape_from_images(const std::vector<ImageLine>& lines, const PeakModel& start, double umax_lo,
+                                    double umax_hi, int max_rounds = 3);
+
+// model_ok, I <= 1.02 on the support (the peak at u = 0), the denominator >= 0.05 there:
+// the shape the firmware's NLSQ assumes (fit_shape_from_images keeps to it).
+bool line_shape_ok(const PeakModel& m);
+
 // A float literal with 9 significant digits ("1.00000000f", "-4.53015372e-03f").
 std::string float_literal(double v);
 // The C header `firmware/algo/peak_model_coeffs.h`; `command` is the regenerate command.
