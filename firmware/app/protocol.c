@@ -215,7 +215,7 @@ static void cmd_app_command(__xdata uint8_t *d, uint8_t n)
         if (n != 1 + sizeof(ss_peak_t)) goto bad_length;
         /* c4 > 0 (finite), 0.5 <= umax <= 8 (0x3F000000 .. 0x41000000) */
         if (CMD_U32(1 + offsetof(ss_peak_t, c4)) - 1u >= F32_INF - 1u ||
-            CMD_U32(1 + offsetof(ss_peak_t, umax)) - 0x3F000000ul > 0x01000000ul)
+            CMD_U32(1 + offsetof(ss_peak_t, umax)) - 0x3F000000ul > 0x41000000ul - 0x3F000000ul)
             goto bad_value;
         memcpy(&cfg.algo.peak, d + 1, sizeof(ss_peak_t));
         config_apply();

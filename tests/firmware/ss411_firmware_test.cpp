@@ -119,7 +119,7 @@ TEST(Ss411Firmware, PeakModelIsAConfigurationItem) {
     const auto rep = run(write_script("fw_peak.nsp", "at 20ms APP_TELEMETRY id=4\n"
                                                      "at 30ms " + set + "8.5 c1=0.05 c2=-0.3\n"
                                                      "at 40ms APP_COMMAND id=9 e=-0.3 c4=-0.5 c5=-0.2 f=0.9 k=0.1 umax2=4 umax=2 c1=0.05 c2=-0.3\n"
-                                                     "at 50ms " + set + "2 c1=0.05 c2=-0.3\n"
+                                                     "at 50ms " + set + "8 c1=0.05 c2=-0.3\n"
                                                      "at 60ms APP_TELEMETRY id=4\n"
                                                      "at 70ms APP_COMMAND id=7\n"
                                                      "at 80ms APP_TELEMETRY id=4\n"),
@@ -140,7 +140,7 @@ TEST(Ss411Firmware, PeakModelIsAConfigurationItem) {
     EXPECT_EQ(r[2]["ack"], false) << "c4 not positive";
     EXPECT_EQ(r[3]["ack"], true);
     const auto& s = r[4]["fields"];
-    EXPECT_EQ(s["umax"].get<double>(), 2.0);
+    EXPECT_EQ(s["umax"].get<double>(), 8.0) << "8 px is the largest accepted";
     EXPECT_EQ(s["c4"].get<double>(), 0.5);
     EXPECT_EQ(s["e"].get<double>(), static_cast<float>(-0.3));
     EXPECT_EQ(r[5]["ack"], true) << "DEFAULTS";
