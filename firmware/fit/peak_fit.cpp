@@ -583,14 +583,33 @@ ImageShapeFit fit_shape_from_images(const std::vector<ImageLine>& lines, const P
                 best = s;
             }
         }
+        // Two starts per U_MAX: the best shape so far stretched to it, and the shape alone
+        // fitted at it to the best positions and amplitudes so far (fit_fixed_support).
         auto eval = [&](double umax) {
-            Sol s{stretched(best.m, umax), best.pos, best.amp, 0};
-            if (!line_shape_ok(s.m)) return std::numeric_limits<double>::infinity();
-            for (size_t i = 0; i < lines.size(); ++i) fit_line(s.m, lines[i], s.pos[i], s.amp[i]);
-            s.cost = joint_fixed_support(lines, umax, s.m, s.pos, s.amp);
-            ++f.rounds;
-            if (s.cost < best.cost) best = s;
-            return s.cost;
+            double c = std::numeric_limits<double>::infinity();
+            for (int k = 0; k < 2; ++k) {
+                Sol s{stretched(best.m, umax), best.pos, best.amp, 0};
+                if (k == 1) {
+                    std::vector<Sample> smp;
+                    smp.reserve(pixels);
+                    for (size_t i = 0; i < lines.size(); ++i) {
+                        if (!(s.amp[i] > 0)) continue;
+                        for (size_t j = 0; j < lines[i].y.size(); ++j)
+                            smp.push_back({static_cast<double>(lines[i].first + static_cast<int>(j)) - s.pos[i],
+                                           lines[i].y[j] / s.amp[i], s.amp[i] * s.amp[i]});
+                    }
+                    const FitOutcome o = fit_fixed_support(smp, umax, &s.m);
+                    if (!o.valid) continue;
+                    s.m = o.model;
+                }
+                if (!line_shape_ok(s.m)) continue;
+                for (size_t i = 0; i < lines.size(); ++i) fit_line(s.m, lines[i], s.pos[i], s.amp[i]);
+                s.cost = joint_fixed_support(lines, umax, s.m, s.pos, s.amp);
+                ++f.rounds;
+                c = std::min(c, s.cost);
+                if (s.cost < best.cost) best = s;
+            }
+            return c;
         };
         const int steps = 24;
         std::vector<double> grid(steps + 1), cost(steps + 1);

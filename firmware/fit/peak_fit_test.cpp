@@ -249,3 +249,82 @@ TEST(PeakFitHeader, CommittedHeaderEvaluatesLikeTheModelInFloat) {
 
 }  // namespace
 }  // namespace iss::peakfit
+
+namespace iss::peakfit {
+namespace {
+
+// Lines drawn from `truth` at random sub-pixel positions and amplitudes, no noise; the
+// starts up to 0.3 px off, the amplitude start the middle pixel.
+struct Drawn {
+    std::vector<ImageLine> lines;
+    std::vector<double> pos, amp;
+};
+Drawn draw_lines(const PeakModel& truth, int n) {
+    Drawn d;
+    uint32_t seed = 12345;
+    auto uniform = [&seed] {
+        seed = seed * 1664525u + 1013904223u;
+        return (seed >> 8) / 16777216.0;
+    };
+    for (int i = 0; i < n; ++i) {
+        const double p = 20 + 2 * i + uniform(), a = 1500 + 1000 * uniform();
+        ImageLine l;
+        l.first = static_cast<int>(std::lround(p)) - 4;
+        for (int k = 0; k < 9; ++k) l.y.push_back(a * truth.value(l.first + k - p));
+        l.position = p + 0.6 * (uniform() - 0.5);
+        l.amplitude = l.y[4];
+        d.lines.push_back(l);
+        d.pos.push_back(p);
+        d.amp.push_back(a);
+    }
+    return d;
+}
+double worst_position_error(const ImageShapeFit& f, const Drawn& d) {
+    double w = 0;
+    for (size_t i = 0; i < d.pos.size(); ++i) w = std::max(w, std::abs(f.position[i] - d.pos[i]));
+    return w;
+}
+
+// The self-calibrated shape fit (fit_shape_from_images) on a unit whose 3 px lines are
+// 8 % wider than the nominal model (the default model stretched), from the nominal
+// model: the shape, every position and amplitude come back; the start model, held, fits
+// far worse.
+TEST(ShapeFromImages, RecoversTheLineShapeWithoutTruth) {
+    const PeakModel start = default_fit().model;
+    PeakModel truth = start;
+    const double s2 = 1 / (1.08 * 1.08);
+    truth.c = {start.c[0] * s2 * s2, start.c[1] * s2, 1.0, start.c[3] * s2 * s2, start.c[4] * s2, 1.0};
+    truth.umax = start.umax * 1.08;
+    const Drawn d = draw_lines(truth, 120);
+    const ImageShapeFit held = fit_shape_from_images(d.lines, start, start.umax, start.umax, 0);
+    const ImageShapeFit f = fit_shape_from_images(d.lines, start, 0.6, 3.95);
+    ASSERT_TRUE(f.valid);
+    EXPECT_GT(held.rms_counts, 20.0);
+    EXPECT_LT(f.rms_counts, 0.5) << "counts, peaks of 1500-2500";
+    EXPECT_NEAR(f.model.umax, truth.umax, 0.02);
+    for (double u = 0; u < 2.5; u += 0.05) EXPECT_NEAR(f.model.value(u), truth.value(u), 2e-3) << "u " << u;
+    EXPECT_LT(worst_position_error(f, d), 2e-3) << "px";
+    for (size_t i = 0; i < d.amp.size(); ++i) EXPECT_NEAR(f.amplitude[i] / d.amp[i], 1.0, 2e-3);
+}
+
+// A 1.3 px line is undersampled (two or three pixels carry it): from the 3 px start the
+// fit reproduces every pixel (rms below 0.05 counts), but the shape is weakly determined
+// by such samples (another member of the eq. 18 family, with slightly moved positions and
+// rescaled amplitudes, fits them as well): positions within 0.05 px, not exactly.
+TEST(ShapeFromImages, FitsAnUndersampledLineToAFewHundredthsOfAPixel) {
+    const PeakModel truth = rooted(-0.779, 0.463, 0.741, 1.602);
+    ASSERT_TRUE(line_shape_ok(truth));
+    const Drawn d = draw_lines(truth, 120);
+    const PeakModel start = default_fit().model;
+    const ImageShapeFit held = fit_shape_from_images(d.lines, start, start.umax, start.umax, 0);
+    const ImageShapeFit f = fit_shape_from_images(d.lines, start, 0.6, 3.95);
+    ASSERT_TRUE(f.valid);
+    EXPECT_GT(held.rms_counts, 100.0);
+    EXPECT_LT(f.rms_counts, 0.05);
+    EXPECT_NEAR(f.model.umax, truth.umax, 0.05);
+    EXPECT_LT(worst_position_error(f, d), 0.05) << "px";
+    EXPECT_GT(worst_position_error(f, d), 1e-3) << "if this now recovers exactly, tighten the test";
+}
+
+}  // namespace
+}  // namespace iss::peakfit
