@@ -10,8 +10,12 @@
 #      (SAVE_CONFIG) and restarts from the flashed image;
 #   4. runs the validation sequence, compares on-line with the off-line reference;
 #   5. prints the table and draws the residual map (build/cal/residual_map.svg).
+#   (between 2 and 3: the unit's line shape fitted from the calibration images, the
+#   geometry refitted with it; both uploaded)
 # Options are those of `ss411_cal campaign` (e.g. --calibration 200 --seed 7 --perturb 2,
-# --calibration-frames F --validation-frames G for frames made elsewhere).
+# --calibration-frames F --validation-frames G for frames made elsewhere, --no-shape for
+# the nominal peak model). A unit with 1.3 px lines instead of 3.0 px:
+#   scripts/calibrate.sh --slit-width 52 --work build/cal-narrow
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh >/dev/null
