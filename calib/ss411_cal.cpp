@@ -999,7 +999,7 @@ int main(int argc, char** argv) {
     // upload
     auto* upc = app.add_subcommand("upload", "send fitted sensor constants (APP_COMMAND SENSOR), save, write the flashed image");
     std::string fit_json;
-    upc->add_option("--fit", fit_json, "fit result (ss411_cal fit --json)")->required();
+    upc->add_option("--fit", fit_json, "fit result (ss411_cal fit --json, or a campaign's JSON: then its peak model too)")->required();
     upc->add_option("--out", out, "the flashed image (.ihx)")->required();
     upc->add_option("--work", work, "folder for the run's files (default build/cal)");
 
@@ -1066,8 +1066,13 @@ int main(int argc, char** argv) {
             if (!residuals.empty()) write_points(residuals, m, fr.model_truth, fr.residual_deg);
         } else if (*upc) {
             fs::create_directories(work);
-            const CalParams p = params_from_json(json::parse(slurp(fit_json)).at("fitted"), CalParams{});
-            const Uploaded u = upload(tools, tools.image, p.sensor, PeakShape::nominal(), work, out);
+            const json fj = json::parse(slurp(fit_json));
+            const json& fitted = fj.contains("calibration") ? fj["calibration"].at("fitted") : fj.at("fitted");
+            const CalParams p = params_from_json(fitted, CalParams{});
+            // a campaign's JSON carries the unit's peak model; a plain fit's does not
+            PeakShape pk = PeakShape::nominal();
+            if (fj.contains("peak_model")) pk = peak_from_fields(fj["peak_model"]);
+            const Uploaded u = upload(tools, tools.image, p.sensor, pk, work, out);
             fmt::print("uploaded and saved: {}\nread back: {}\n", u.image, u.readback.to_string());
         } else if (*camp) {
             return campaign(tools, co);
