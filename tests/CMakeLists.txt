@@ -174,7 +174,7 @@ endif()
 # ... and a unit with 1.3 px lines (slit 52 um instead of 135: docs/CALIBRATION.md "Line
 # shape"): the nominal peak model fails the firmware's residual check on every frame; the
 # unit's shape fitted from its calibration images, uploaded with the constants, holds the
-# targets (measured 0.021 / 0.022 / 0.030 deg, off-line 0.00003).
+# targets (measured 0.020 / 0.021 / 0.030 deg, off-line 0.00002).
 if(ISS8051_HAVE_CAL AND ISS8051_BUILD_FIRMWARE)
   add_test(NAME cal_campaign_narrow_lines
            COMMAND $<TARGET_FILE:ss411_cal> --iss $<TARGET_FILE:iss8051> --image ${SS411_ASM_IHX}

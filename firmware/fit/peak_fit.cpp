@@ -390,10 +390,16 @@ double fit_line(const PeakModel& m, const ImageLine& l, double& p, double& a) {
 
 // A line's shape as the firmware's NLSQ assumes it: model_ok, its peak at u = 0 (I at
 // most 1.02 on the support: the nominal model's flat top overshoots by 1e-3, a spike
-// would by far more), and a denominator that stays away from 0 (>= 0.05 on the
-// support: no near-pole spike for the fit to exploit). 256 points.
+// would by far more), a top (I >= 0.9 within 0.15 px: no delta at 0 over a lower
+// plateau, which fits pixel samples as well), |c| <= 1e3, and a denominator that stays
+// away from 0 (>= 0.05 on the support: no near-pole spike for the fit to exploit).
 bool line_shape_ok(const PeakModel& m) {
     if (!model_ok(m)) return false;
+    // a top, not a spike: I >= 0.9 within 0.15 px of the centre; and coefficients the
+    // firmware's floats evaluate well (K, E from them without cancellation)
+    for (const double c : m.c)
+        if (!(std::abs(c) <= 1e3)) return false;
+    if (m.umax <= 0.15 || m.value(0.15) < 0.9) return false;
     for (int k = 1; k < 256; ++k) {
         const double u = m.umax * k / 256.0;
         if (m.value(u) > 1.02 || m.denominator(u * u) < 0.05) return false;

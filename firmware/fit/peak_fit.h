@@ -177,8 +177,9 @@ struct ImageShapeFit {
 ImageShapeFit fit_shape_from_images(const std::vector<ImageLine>& lines, const PeakModel& start, double umax_lo,
                                     double umax_hi, int max_rounds = 3);
 
-// model_ok, I <= 1.02 on the support (the peak at u = 0), the denominator >= 0.05 there:
-// the shape the firmware's NLSQ assumes (fit_shape_from_images keeps to it).
+// model_ok, I <= 1.02 on the support (the peak at u = 0), I >= 0.9 within 0.15 px (a top,
+// not a spike), |c| <= 1e3, the denominator >= 0.05 on the support: the shape the
+// firmware's NLSQ assumes (fit_shape_from_images keeps to it).
 bool line_shape_ok(const PeakModel& m);
 
 // A float literal with 9 significant digits ("1.00000000f", "-4.53015372e-03f").
