@@ -307,6 +307,23 @@ TEST(ShapeFromImages, RecoversTheLineShapeWithoutTruth) {
     for (size_t i = 0; i < d.amp.size(); ++i) EXPECT_NEAR(f.amplitude[i] / d.amp[i], 1.0, 2e-3);
 }
 
+// The shapes the image fit may end on: the default and a narrow line's; not the
+// degenerate ones it found before the checks (a delta at 0 over a lower plateau, seed
+// 7's 1.3 px unit; a near-pole spike off the centre).
+TEST(ShapeFromImages, KeepsToAShapeWithATop) {
+    EXPECT_TRUE(line_shape_ok(default_fit().model));
+    EXPECT_TRUE(line_shape_ok(rooted(-0.779, 0.463, 0.741, 1.602)));
+    PeakModel delta;
+    delta.c = {-8.334569e+11, 2.372508e+12, 1.0, 2.644367e+13, 1.252276e+13, 1.0};
+    delta.umax = 1.6872;
+    EXPECT_LT(delta.value(0.15), 0.9);
+    EXPECT_FALSE(line_shape_ok(delta));
+    PeakModel spike;
+    spike.c = {-1.535804e-01, 4.810549e-01, 1.0, 1.397766e+01, -7.477342e+00, 1.0};
+    spike.umax = 2.1354;
+    EXPECT_FALSE(line_shape_ok(spike));
+}
+
 // A 1.3 px line is undersampled (two or three pixels carry it): from the 3 px start the
 // fit reproduces every pixel (rms below 0.05 counts), but the shape is weakly determined
 // by such samples (another member of the eq. 18 family, with slightly moved positions and
