@@ -35,8 +35,11 @@ foreach(src ${SS411_SOURCES})
   set(extra)
   if(base STREQUAL "ss411")
     # Fewer long-lived temporaries, so fewer spill locations in internal RAM (SDCC
-    # keeps the spills of non-reentrant functions in DSEG, never overlaid).
-    set(extra --nogcse --noinduction)
+    # keeps the spills of non-reentrant functions in DSEG, never overlaid). Induction
+    # variables stay on (ss_segment turns them off for itself, #pragma noinduction): they
+    # take 330 B of flash off the NLSQ and the LU solve, for 1 B of DSEG and no clocks
+    # (firmware/README.md, "Stray light").
+    set(extra --nogcse)
   endif()
   add_custom_command(
     OUTPUT ${rel}

@@ -13,31 +13,43 @@
 #define R(x) (x)
 #else
 #define SS_SQRT(x) sqrtf(x)
+#ifdef __SDCC
+#define SS_COS(x) ss_cos(x)
+#define SS_SIN(x) ss_sin(x)
+static float ss_sin(float x);
+static float ss_cos(float x);
+#else
 #define SS_COS(x) cosf(x)
 #define SS_SIN(x) sinf(x)
+#endif
 #define R(x) ((float)(x))
 #endif
 
 static real_t ss_abs(real_t x) { return x < 0 ? -x : x; }
 
+/* The defaults, copied (a table and a copy: 230 B less flash than the stores) */
+static const SS_CODE ss_params_t kDefaultParams = {
+    .peak_pct = 25,
+    .dip_pct = 33,
+    .max_iter = 10,
+    .reserved = 0,
+    .tol_px = R(1e-4),
+    .spacing_tol_px = R(5.0),
+    .h = R(4.0e-3),
+    .rho_x = R(-5.7e-3),
+    .rho_y = R(-5.7e-3),
+    .psi = R(0.785398163397448),
+    .phi = R(0.0),
+    .n_glass = R(1.51),
+    .pitch = R(63.5e-6),
+    .d_x = R(7.5e-4),
+    .d_y = R(2.5e-4),
+    .seam_px = R(0.0),
+};
+
 void ss_default_params(SS_XD ss_params_t *p)
 {
-    p->peak_pct = 25;
-    p->dip_pct = 33;
-    p->max_iter = 10;
-    p->reserved = 0;
-    p->tol_px = R(1e-4);
-    p->spacing_tol_px = R(5.0);
-    p->h = R(4.0e-3);
-    p->rho_x = R(-5.7e-3);
-    p->rho_y = R(-5.7e-3);
-    p->psi = R(0.785398163397448);
-    p->phi = R(0.0);
-    p->n_glass = R(1.51);
-    p->pitch = R(63.5e-6);
-    p->d_x = R(7.5e-4);
-    p->d_y = R(2.5e-4);
-    p->seam_px = R(0.0);
+    *p = kDefaultParams;
 }
 
 void ss_derive(const SS_XD ss_params_t *p, SS_XD ss_derived_t *d) SS_REENT
@@ -51,6 +63,8 @@ void ss_derive(const SS_XD ss_params_t *p, SS_XD ss_derived_t *d) SS_REENT
     d->sphi = SS_SIN(p->phi);
 }
 
+#ifndef __SDCC
+/* (host only: the firmware sums the blocks during the readout, hal.c det_readout) */
 uint16_t ss_background(const SS_XD uint16_t *image)
 {
     /* hot locals in direct RAM (the medium model's default is the XRAM page) */
@@ -70,6 +84,7 @@ uint16_t ss_background(const SS_XD uint16_t *image)
     } while (--b);
     return best;
 }
+#endif
 
 /* (x * y) >> 8 and x * y for 16 x 8 bits, from two 8 x 8 products: SDCC compiles the
  * product of two unsigned chars to one MUL AB, where a 16- or 32-bit product would call
@@ -82,6 +97,10 @@ uint16_t ss_background(const SS_XD uint16_t *image)
  * (no library call): the quotient is below 256 for dip_pct in 1..99. */
 static const SS_CODE uint16_t kHundredShl[8] = {12800, 6400, 3200, 1600, 800, 400, 200, 100};
 
+#ifdef __SDCC
+#pragma save
+#pragma noinduction /* the segmentation's timing and overlay as before (the file is built with induction) */
+#endif
 /* The paper's state machine: pixel k is a physical peak when image[k] is above the
  * threshold and is the greatest value since the start of the image or the last dip,
  * a dip being a drop of at least dip_pct % below that greatest value. A peak needs a
@@ -184,7 +203,13 @@ void ss_segment(const SS_XD uint16_t *image, uint16_t bg, uint16_t top, uint8_t 
     }
     out->count = n;
 }
+#ifdef __SDCC
+#pragma restore
+#endif
 
+#ifndef __SDCC
+/* The paper's assignment (host only: the firmware runs ss_assign_stray, which gives the
+ * same choice on clean images; ss_process with SS_OPT_PAPER, the tests). */
 /* Eq. 5 cases. Four peaks p0 < p1 < p2 < p3: the x pair (A, B) is one of five pairs,
  * the y pair (C, D) the other two (x = {p1, p2} would put the y pair, 11 px apart,
  * around the x pair, 33 px apart: impossible). Three peaks q0 < q1 < q2: one
@@ -230,197 +255,283 @@ uint8_t ss_assign(const SS_XD ss_peaks_t *pk, const SS_XD ss_derived_t *d, real_
     if (best_phi > spacing_tol_px * spacing_tol_px) return SS_FAULT_SPACING;
     return SS_OK;
 }
+#endif
 
-#ifndef __SDCC
+/* Stray light (firmware/README.md, "Stray light"). A glint is a dimmer sun-like source:
+ * its own four lines match the mask as well as the sun's, and so do sets mixing a pair
+ * of each. What tells the sun's set apart is the absolute brightness of its lines: the
+ * firmware knows the exposure, so a sun line at direction s carries
+ *   E(s) = K x exposure x fall_off(s),  fall_off = cos(s) x Fresnel transmission
+ * (counts in the 5 pixels around its peak, less the dark level), K (sun_q8: x 256) a
+ * per-unit constant of the flash configuration. A glint's set comes out at its
+ * irradiance fraction of that; a set mixing a sun pair with a glint pair points to a
+ * third direction whose E matches only by coincidence.
+ *
+ * Every x pair and y pair of stored peaks within the spacing tolerance (eq. 5) makes a
+ * candidate set, of Table 2 type 0 or, when the pairs share a peak, 1-4 (with three
+ * peaks these are the paper's four cases, with four its five). A set is kept when it
+ * points inside the field (75 deg) and the dimmer of its pairs' lines (each pair's
+ * dimmer line, a shared peak left out: a stray line on top brightens a line, never
+ * dims it) is within SS_STRAY_LO..SS_STRAY_HI of E at the set's direction. Its score is
+ * that line's misfit |l - E| / E plus Phi / 16 (1 px^2 of eq. 5 counts as 6 % of E). The
+ * kept set of four distinct peaks with the smallest score is chosen (types 1-4 only
+ * when there is none, as the paper considers them only for three peaks). No fix
+ * (SS_FAULT_AMBIGUOUS) when another kept set of the same kind, on a peak the chosen one
+ * leaves out and pointing elsewhere (a mean position 1 px or more away), scores within
+ * SS_STRAY_MARGIN of it. Integers throughout (positions in 1/16 px, X / h in Q8, the
+ * fall-off from a table, brightness in counts): the target and the host make the same
+ * choice. */
+#define SS_STRAY_LO 18u       /* the line at least E - 18/256 E (0.93 E) */
+#define SS_STRAY_HI 26u       /* ... at most E + 26/256 E (1.10 E) */
+#define SS_STRAY_MARGIN 20u   /* score units: 1/256 of E */
+#define SS_STRAY_QMAX 45397u  /* q = (X^2 + Y^2) / h^2 at 75 deg off axis (n = 1.51), Q16 */
+
+/* fall_off x 255 at q = i / 64 (Q16: i << 10), n = 1.51 (Table 4): cos^2 = (1 - (n^2 -
+ * 1) q) / (1 + q) outside (eqs. 15-16), times the Fresnel transmission relative to normal
+ * incidence (the board model's; docs/BOARD.md). Another n moves E by a few % near the
+ * field's edge. */
+static const SS_CODE uint8_t kFallOff[46] = {
+    255, 250, 246, 242, 237, 233, 229, 224, 220, 216, 212, 207, 203, 199, 195, 191,
+    187, 182, 178, 174, 170, 166, 162, 157, 153, 149, 145, 140, 136, 132, 127, 123,
+    118, 113, 109, 104, 99, 94, 89, 83, 78, 72, 66, 60, 53, 47,
+};
+/* the peaks of A, B, C, D (bits 0-3) a Table 2 type shares */
+static const SS_CODE uint8_t kShared[5] = {0x00, 0x05, 0x06, 0x09, 0x0A};
 /* 1 << k */
-static const uint8_t kPeakBit[8] = {0x01, 0x02, 0x04, 0x08, 0x10, 0x20, 0x40, 0x80};
-/* Stray light (firmware/README.md, "Stray light"; host only). A glint is a dimmer
- * sun-like source: its own four lines match the mask as well as the sun's, and so do
- * sets mixing a pair of each. Up to four peaks: the paper's cases (ss_assign), whose
- * choice must pass the brightness test below. More: every x pair and y pair of stored
- * peaks within the spacing tolerance makes a candidate set (the Table 2 type from the
- * peak the pairs share, if any). A set is kept when its two pairs are about as bright:
- * each pair's dimmer line (a stray line on top brightens a line, never dims it; a shared
- * peak is left out, and must be at least 3/4 of that), the brighter pair at most 1.5
- * (types 1-4: 2) times the dimmer, and when it points inside the field (at most 75 deg
- * off axis). Its brightness is its dimmer pair's line over the cosine of its direction
- * (squared, no square root: lo^2 / cos^2): the sun, whatever its angle, is the
- * brightest source in the field. The brightest set of four distinct peaks is chosen
- * (types 1-4 only when there is none, as the paper considers them only for three
- * peaks). No fix (SS_FAULT_AMBIGUOUS) when
- *  - another set on a peak the chosen one leaves out (not one of its own types 1-4
- *    readings), pointing elsewhere (a mean position 1 px or more away), is within a
- *    factor 1.5 of its brightness, or brighter;
- *  - a peak it leaves out is more than twice its dimmer pair's line (the sun's lines
- *    made no set: what was chosen is stray light);
- *  - its Phi is above SS_STRAY_PHI (a poor fit among stray peaks). */
-#define SS_FIELD_COS2 R(0.0669873)  /* cos^2(75 deg) */
-#define SS_STRAY_PHI 1024u          /* 4 px^2 in 1/256 px^2 */
+static const SS_CODE uint8_t kPeakBit[8] = {0x01, 0x02, 0x04, 0x08, 0x10, 0x20, 0x40, 0x80};
 
-/* The candidate set's result (ss_candidate), in integers (the same on the target and the
- * host but for the rounding of the field factor): spacings in 1/16 px, Phi in 1/256
- * px^2, brightness (lo / 8)^2 x 256 / cos^2 (below 2^30). */
-static SS_XDATA uint32_t cand_score;
-static SS_XDATA uint16_t cand_phi, cand_lo;
-static SS_XDATA uint8_t cand_type;
-static SS_XDATA uint16_t cand_mx2, cand_my2;  /* sums of the pairs' pixels: 2 m */
-static int16_t sx_q4, sy_q4;                 /* the spacings in 1/16 px, rounded */
+/* The search's state. On the target it shares XRAM (ss_scratch) with the NLSQ's normal
+ * equations, which are not in use while the assignment runs. Index 0 is the x
+ * axis (pair A, B), 1 the y axis (pair C, D). */
+typedef struct {
+    const SS_XD uint16_t *image;
+    const SS_XD ss_peaks_t *pk;
+    uint16_t bg;
+    uint32_t e0;                        /* K x exposure: E at normal incidence */
+    int16_t s_q4[2];                    /* the spacings, 1/16 px */
+    uint8_t tol;                        /* the tolerance, 1/16 px */
+    uint16_t k[2];                      /* X / (2 h) per pixel, Q16 */
+    int16_t r[2];                       /* ... at pixel 0, Q8 */
+    uint8_t n;
+    uint8_t idx[SS_MAX_PEAKS];          /* the peaks' pixels */
+    int16_t u[2][SS_MAX_PEAKS];         /* per peak: X / (2 h), Y / (2 h) of a pair through it, Q8 */
+    uint16_t sum[SS_MAX_PEAKS];         /* per peak: its 5 pixels less the dark level, >> shift */
+    uint8_t p[4], t;                    /* the set: A, B (x pair), C, D (y pair); its type */
+    uint16_t score;                     /* its score (0xFFFF: not kept) */
+    uint8_t bits;                       /* its peaks (bit i: peak i) */
+    uint8_t pass, set;
+    uint16_t best;                      /* the chosen set's */
+    uint8_t phys[4], type;
+} ss_stray_t;
 
-/* 256 / cos^2 = 256 (1 + q) / (1 - (n^2 - 1) q) of the outside direction at mean positions m_x = mx2 / 2,
- * m_y = my2 / 2 (eqs. 15-16 with (u, w) = (X, Y) / h, q = u^2 + w^2: cos^2 = (1 - (n^2
- * - 1) q) / (1 + q)), at most 3822; 0 beyond 75 deg. */
-static uint16_t ss_field(const ss_params_t *p, const ss_derived_t *d, uint16_t mx2, uint16_t my2)
+#ifdef __SDCC
+SS_XDATA ss_scratch_t ss_scratch;
+#define ss_S ss_scratch.s
+#define st (*(SS_XDATA ss_stray_t *)&ss_scratch)
+typedef char ss_stray_fits[sizeof(ss_stray_t) <= sizeof(ss_scratch) ? 1 : -1];
+#else
+static union {
+    real_t s[SS_MAX_PARAMS][SS_MAX_PARAMS];
+    ss_stray_t stray;
+} ss_work;
+#define ss_S ss_work.s
+#define st ss_work.stray
+#endif
+
+#ifdef __SDCC
+/* sin x: x reduced by the nearest multiple k pi to [-pi/2, pi/2], then its Taylor series
+ * to x^13 by Horner (below 1e-9 there; float rounding dominates). ss_derive's only use,
+ * once per configuration: SDCC's sinf/cosf took 1.3 KB of flash. Its temporaries are
+ * the last three floats of ss_work (ss_derive never runs inside the assignment or an
+ * NLSQ iteration). */
+static const SS_CODE float kSinTaylor[7] = {
+    1.0f, -1.6666667e-1f, 8.3333333e-3f, -1.9841270e-4f, 2.7557319e-6f, -2.5052108e-8f, 1.6059044e-10f,
+};
+static float ss_sin(float x)
 {
-    real_t u, w;
-    u = (R(0.5) * d->kx * (real_t)mx2 + p->rho_x) / p->h;
-    w = (R(0.5) * d->ky * (real_t)my2 + p->rho_y) / p->h;
-    u = u * u + w * w;
-    w = R(1) - (p->n_glass * p->n_glass - R(1)) * u;
-    u = R(1) + u;
-    if (w < SS_FIELD_COS2 * u) return 0;
-    return (uint16_t)(R(256) * u / w);
+    SS_XDATA float *w = &ss_S[5][3];  /* w[0] = x reduced, w[1] = x^2, w[2] = the sum */
+    int16_t k;
+    uint8_t i;
+    k = (int16_t)(x * R(0.3183098861837907) + R(16384.5)) - 16384;
+    w[0] = x - (float)k * R(3.14159265358979);
+    w[1] = w[0] * w[0];
+    w[2] = kSinTaylor[6];
+    for (i = 6; i--;) w[2] = w[2] * w[1] + kSinTaylor[i];
+    w[2] *= w[0];
+    return k & 1 ? -w[2] : w[2];
+}
+static float ss_cos(float x) { return ss_sin(x + R(1.5707963267948966)); }
+#endif
+
+/* The peaks' line sums and directions. A leaf (no calls, not even the compiler's
+ * helpers): SDCC overlays its locals with the segmentation's. */
+static void ss_stray_peaks(void)
+{
+    SS_DATA uint32_t e;
+    SS_DATA uint16_t l, v;
+    SS_DATA uint8_t a, b, c, k, t;
+    const SS_XD uint16_t *SS_DATA px;
+    /* E below 2^15, the line sums scaled alike (t: the shift) */
+    e = st.e0;
+    for (t = 0; e > 0x7FFFu; t++) e >>= 1;
+    st.e0 = e;
+    for (a = 0; a < st.n; a++) {
+        k = st.idx[a] = st.pk->index[a];
+        /* each line's flux: the 5 pixels around its peak (less sensitive than the peak to
+           where the line falls within a pixel and to its width), less the dark level */
+        b = k < 2 ? 0 : k - 2;
+        c = k > SS_PIXELS - 3 ? SS_PIXELS - 1 : k + 2;
+        px = st.image + b;
+        l = 0;
+        do {
+            v = *px++;
+            if (v > st.bg) l += v - st.bg;
+        } while (b++ != c);
+        st.sum[a] = l >> t;
+        for (c = 0; c < 2; c++) st.u[c][a] = (int16_t)MUL16X8_SHR8(st.k[c], k) + st.r[c];
+    }
 }
 
-static uint8_t ss_absdiff8(int16_t x) { return (uint8_t)(x < 0 ? -x : x); }
-
-/* Scores the set A = a, B = b (an x pair), C = c, D = e (a y pair), pairs already within
- * the tolerance: cand_score = 0 when it is rejected, else its brightness; cand_phi =
- * eq. 5, cand_type its Table 2 type. */
-static void ss_candidate(const ss_peaks_t *pk, const ss_params_t *p, const ss_derived_t *d, uint16_t tol2, uint8_t a,
-                         uint8_t b, uint8_t c, uint8_t e)
+/* Scores the set st.p (its pairs within the tolerance alone): st.t, and st.score 0xFFFF
+ * when it is not kept, else Phi / 16 + the misfit in 1/256 of E (types 1-4: + 0x4000, so
+ * that a set of four distinct peaks comes first), st.bits. A leaf. */
+static void ss_stray_set(void)
 {
-    uint16_t lo, hi, v;
-    uint8_t ax, ay;
-    cand_score = 0;
-    cand_type = 0;
-    if (c == a) cand_type = 1;
-    else if (c == b) cand_type = 2;
-    else if (e == a) cand_type = 3;
-    else if (e == b) cand_type = 4;
-    if (cand_type == 1 && e == b) return;  /* both pairs on the same two peaks */
-    ax = ss_absdiff8(sx_q4 - (int16_t)((uint16_t)(uint8_t)(pk->index[b] - pk->index[a]) << 4));
-    ay = ss_absdiff8(sy_q4 - (int16_t)((uint16_t)(uint8_t)(pk->index[e] - pk->index[c]) << 4));
-    cand_phi = MUL8(ax, ax) + MUL8(ay, ay);
-    if (cand_phi > tol2) return;
-    /* each pair's dimmer line; a shared peak (types 1-4) is left out: its pair's other */
-    lo = cand_type == 1 || cand_type == 3 ? pk->value[b] : cand_type == 2 || cand_type == 4 ? pk->value[a]
-         : (pk->value[a] < pk->value[b] ? pk->value[a] : pk->value[b]);
-    hi = cand_type == 1 || cand_type == 2 ? pk->value[e] : cand_type ? pk->value[c]
-         : (pk->value[c] < pk->value[e] ? pk->value[c] : pk->value[e]);
-    if (lo > hi) {
-        v = lo;
-        lo = hi;
-        hi = v;
+    SS_DATA uint16_t v, q, ex, w;
+    SS_DATA int16_t u;
+    SS_DATA uint8_t i, j, k, t, m;
+    t = 0;
+    if (st.p[2] == st.p[0]) t = 1;
+    else if (st.p[2] == st.p[1]) t = 2;
+    else if (st.p[3] == st.p[0]) t = 3;
+    else if (st.p[3] == st.p[1]) t = 4;
+    st.t = t;
+    st.score = 0xFFFF;
+    if (t == 1 && st.p[3] == st.p[1]) return;  /* both pairs on the same two peaks */
+    /* per axis: eq. 5 (1/256 px^2) and the direction's u^2 (Q16), inside 75 deg */
+    v = q = 0;
+    for (k = 0; k < 2; k++) {
+        i = st.p[2 * k];
+        j = st.p[2 * k + 1];
+        u = st.s_q4[k] - (int16_t)((uint16_t)(uint8_t)(st.idx[j] - st.idx[i]) << 4);
+        m = (uint8_t)(u < 0 ? -u : u);
+        v += MUL8(m, m);
+        u = st.u[k][i] + st.u[k][j];
+        if (u <= -256 || u >= 256) return;
+        m = (uint8_t)(u < 0 ? -u : u);
+        ex = MUL8(m, m);
+        if (ex > SS_STRAY_QMAX || q > SS_STRAY_QMAX - ex) return;
+        q += ex;
     }
-    /* hi <= 1.5 lo (types 1-4: 2 lo); values are 12-bit: no overflow */
-    if (cand_type ? hi > 2 * lo : 2 * hi > 3 * lo) return;
-    /* a peak that carries two lines is at least 3/4 as bright as one of them */
-    if (cand_type && 4 * pk->value[cand_type == 1 || cand_type == 3 ? a : b] < 3 * lo) return;
-    cand_lo = lo;
-    cand_mx2 = (uint16_t)pk->index[a] + pk->index[b];
-    cand_my2 = (uint16_t)pk->index[c] + pk->index[e];
-    v = lo >> 3;
-    cand_score = (uint32_t)(v * v) * ss_field(p, d, cand_mx2, cand_my2);
-}
-
-uint8_t ss_assign_stray(const ss_peaks_t *pk, const ss_params_t *p, const ss_derived_t *d, ss_assign_t *out)
-{
-    uint8_t xm[SS_MAX_PEAKS], ym[SS_MAX_PEAKS];  /* bit j of xm[i]: (i, j) an x pair */
-    uint8_t n, i, j, a, b, c, e, pass, best_set, any0, tol;
-    uint16_t best_mx2, best_my2, best_phi, tol2, pick_lo;
-    int16_t t;
-    uint32_t pick;
-
-    sx_q4 = (int16_t)(d->sx_px * R(16) + R(0.5));
-    sy_q4 = (int16_t)(d->sy_px * R(16) + R(0.5));
-    /* up to four peaks: the paper's cases (ss_assign) */
-    if (pk->count <= 4) {
-        if (ss_assign(pk, d, p->spacing_tol_px, out) != SS_OK) return ss_assign(pk, d, p->spacing_tol_px, out);
-        /* ... whose choice must pass the brightness test of a candidate (a glint line
-           taken for a sun line: a pair far dimmer than the other) */
-        sx_q4 = (int16_t)(d->sx_px * R(16) + R(0.5));
-        sy_q4 = (int16_t)(d->sy_px * R(16) + R(0.5));
-        ss_candidate(pk, p, d, 0xFFFF, out->phys[0], out->phys[1], out->phys[2], out->phys[3]);
-        if (cand_score) return SS_OK;
-        out->type = 255;
-        return SS_FAULT_AMBIGUOUS;
+    if (v > MUL8(st.tol, st.tol)) return;
+    /* E = e0 x fall_off: the table interpolated between q = i / 64 and (i + 1) / 64 */
+    k = kFallOff[q >> 10];
+    k -= (uint8_t)(MUL8(k - kFallOff[(q >> 10) + 1], (uint8_t)(q >> 2)) >> 8);
+    ex = MUL16X8_SHR8((uint16_t)st.e0, k);
+    /* the dimmer pair's line (each pair's dimmer line; a shared peak left out) */
+    q = 0xFFFF;
+    for (k = 0; k < 4; k++) {
+        if (kShared[t] & kPeakBit[k]) continue;
+        w = st.sum[st.p[k]];
+        if (w < q) q = w;
     }
-    n = pk->count < SS_MAX_PEAKS ? pk->count : SS_MAX_PEAKS;
-    out->type = 255;
-    out->phi = 0;
-    /* the tolerance in 1/16 px, at most 11 px (Phi stays within 16 bits) */
-    tol = p->spacing_tol_px >= R(11) ? 176 : (uint8_t)(p->spacing_tol_px * R(16));
-    tol2 = MUL8(tol, tol);
-    /* the pairs whose spacing alone is within the tolerance */
-    for (i = 0; i < n; i++) {
-        xm[i] = ym[i] = 0;
-        for (j = i + 1; j < n; j++) {
-            t = (int16_t)((uint16_t)(uint8_t)(pk->index[j] - pk->index[i]) << 4);
-            if (t - sx_q4 <= tol && sx_q4 - t <= tol) xm[i] |= kPeakBit[j];
-            if (t - sy_q4 <= tol && sy_q4 - t <= tol) ym[i] |= kPeakBit[j];
+    /* its misfit |q - E| / E in Q8, at most SS_STRAY_LO below E, SS_STRAY_HI above */
+    i = q < ex ? SS_STRAY_LO : SS_STRAY_HI;
+    q = q > ex ? q - ex : ex - q;
+    if (q >= ex) return;
+    m = 0;
+    for (k = 8; k; k--) {  /* restoring division: (q << 8) / ex (q < ex < 2^15) */
+        q <<= 1;
+        m <<= 1;
+        if (q >= ex) {
+            q -= ex;
+            m |= 1;
         }
     }
-    /* pass 0: is there a set of four distinct peaks (type 0)? The paper considers the
-       types 1-4 only when there are three peaks: with one, the types 1-4 readings are
-       not candidates. pass 1: the brightest candidate (ties: the smaller Phi, eq. 5).
-       pass 2: the rivals (above; 2.25 = 1.5^2 on the squared brightness) */
-    any0 = 0;
-    pick = 0;
-    pick_lo = 0;
-    best_phi = 0xFFFF;
-    best_mx2 = best_my2 = 0;
-    best_set = 0;
-    for (pass = 0; pass < 3; pass++) {
-        for (a = 0; a < n; a++) {
-            for (b = a + 1; b < n; b++) {
-                if (!(xm[a] & kPeakBit[b])) continue;
-                for (c = 0; c < n; c++) {
-                    for (e = c + 1; e < n; e++) {
-                        if (!(ym[c] & kPeakBit[e])) continue;
-                        ss_candidate(pk, p, d, tol2, a, b, c, e);
-                        if (!cand_score) continue;
-                        if (pass == 0) {
-                            if (!cand_type) any0 = 1;
-                        } else if (pass == 1) {
-                            if ((!cand_type || !any0) && (cand_score > pick || (cand_score == pick && cand_phi < best_phi))) {
-                                pick = cand_score;
-                                pick_lo = cand_lo;
-                                best_phi = cand_phi;
-                                best_mx2 = cand_mx2;
-                                best_my2 = cand_my2;
-                                out->phys[0] = a;
-                                out->phys[1] = b;
-                                out->phys[2] = c;
-                                out->phys[3] = e;
-                                out->type = cand_type;
+    if (m > i) return;
+    st.score = (v >> 4) + m + (t ? 0x4000 : 0);
+    st.bits = kPeakBit[st.p[0]] | kPeakBit[st.p[1]] | kPeakBit[st.p[2]] | kPeakBit[st.p[3]];
+}
+
+/* 1 when the pair st.p[2 k], st.p[2 k + 1] is within the spacing tolerance alone (the
+   search's pruning; ss_stray_set forms eq. 5). A leaf. */
+static uint8_t ss_stray_pair(uint8_t k)
+{
+    SS_DATA int16_t u;
+    u = (int16_t)((uint16_t)(uint8_t)(st.idx[st.p[2 * k + 1]] - st.idx[st.p[2 * k]]) << 4) - st.s_q4[k];
+    return u <= st.tol && -u <= st.tol;
+}
+
+/* The sets: pass 0 the best kept set (ties: the first), pass 1 its rivals. */
+static uint8_t ss_stray_scan(void)
+{
+    ss_stray_peaks();
+    st.best = 0xFFFF;
+    st.set = 0;
+    for (st.pass = 0; st.pass < 2; st.pass++) {
+        for (st.p[0] = 0; st.p[0] < st.n; st.p[0]++)
+            for (st.p[1] = st.p[0] + 1; st.p[1] < st.n; st.p[1]++) {
+                if (!ss_stray_pair(0)) continue;
+                for (st.p[2] = 0; st.p[2] < st.n; st.p[2]++)
+                    for (st.p[3] = st.p[2] + 1; st.p[3] < st.n; st.p[3]++) {
+                        if (!ss_stray_pair(1)) continue;
+                        ss_stray_set();
+                        if (st.score == 0xFFFF) continue;
+                        if (!st.pass) {
+                            if (st.score < st.best) {
+                                st.best = st.score;
+                                st.phys[0] = st.p[0];
+                                st.phys[1] = st.p[1];
+                                st.phys[2] = st.p[2];
+                                st.phys[3] = st.p[3];
+                                st.type = st.t;
+                                st.set = st.bits;
                             }
-                        } else if (2 * cand_score + (cand_score >> 2) >= pick && ((kPeakBit[a] | kPeakBit[b] | kPeakBit[c] | kPeakBit[e]) & ~best_set) &&
-                                   (cand_mx2 > best_mx2 + 1 || best_mx2 > cand_mx2 + 1 || cand_my2 > best_my2 + 1 ||
-                                    best_my2 > cand_my2 + 1)) {
-                            out->type = 255;
+                        } else if (st.score < st.best + SS_STRAY_MARGIN && (st.bits & ~st.set))
                             return SS_FAULT_AMBIGUOUS;
-                        }
                     }
-                }
             }
-        }
-        if (pass == 1) {
-            if (!pick) return SS_FAULT_SPACING;
-            best_set = kPeakBit[out->phys[0]] | kPeakBit[out->phys[1]] | kPeakBit[out->phys[2]] | kPeakBit[out->phys[3]];
-        }
+        if (st.best == 0xFFFF) return SS_FAULT_SPACING;
     }
-    out->phi = (real_t)best_phi * R(1.0 / 256);
-    /* a peak the chosen set leaves out, more than twice its dimmer pair's line (the
-       sun's lines made no set), or a poor fit among stray peaks */
-    for (i = 0; i < n; i++)
-        if (!(best_set & kPeakBit[i]) && (pk->value[i] > 2 * pick_lo || best_phi > SS_STRAY_PHI)) {
-            out->type = 255;
-            return SS_FAULT_AMBIGUOUS;
-        }
     return SS_OK;
 }
 
-#endif
+/* *x x scale, rounded (to the nearest, ties up; the spacings, the tolerance, the direction's coefficients: once
+   per call) */
+static int16_t ss_fix(const SS_XD real_t *x, real_t scale) SS_REENT { return (int16_t)(*x * scale + R(16384.5)) - 16384; }
+
+uint8_t ss_assign_stray(const SS_XD uint16_t *image, uint16_t bg, const SS_XD ss_peaks_t *pk, const SS_XD ss_params_t *p,
+                        const SS_XD ss_derived_t *d, uint16_t sun_q8, uint16_t exposure_us, SS_XD ss_assign_t *out) SS_REENT
+{
+    real_t inv;
+    uint8_t i;
+    int16_t t;
+    out->type = 255;
+    out->phi = 0;
+    if (pk->count < 3) return SS_FAULT_FEW_PEAKS;
+    st.n = pk->count < SS_MAX_PEAKS ? pk->count : SS_MAX_PEAKS;
+    st.image = image;
+    st.pk = pk;
+    st.bg = bg;
+    st.e0 = ((uint32_t)sun_q8 * exposure_us) >> 8;
+    /* the spacings and the tolerance in 1/16 px (at most 11 px: Phi stays within 16
+       bits); X / (2 h) = (k[0] i) / 2^16 + r[0] / 2^8 at pixel i, Y likewise */
+    t = ss_fix(&p->spacing_tol_px, R(16));
+    st.tol = t < 0 || t > 176 ? 176 : (uint8_t)t;
+    st.s_q4[0] = ss_fix(&d->sx_px, R(16));
+    st.s_q4[1] = ss_fix(&d->sy_px, R(16));
+    inv = R(128) / p->h;
+    st.r[0] = ss_fix(&p->rho_x, inv);
+    st.r[1] = ss_fix(&p->rho_y, inv);
+    inv *= R(256);
+    st.k[0] = (uint16_t)ss_fix(&d->kx, inv);
+    st.k[1] = (uint16_t)ss_fix(&d->ky, inv);
+    i = ss_stray_scan();
+    if (i != SS_OK) return i;
+    for (i = 0; i < 4; i++) out->phys[i] = st.phys[i];
+    out->type = st.type;
+    return SS_OK;
+}
 
 /* Parameter index of each line's amplitude, per image type (Table 2): overlapping
  * lines share one amplitude. Positions follow the amplitudes. */
@@ -474,48 +585,33 @@ void ss_nlsq_init(const SS_XD uint16_t *image, uint16_t bg, const SS_XD ss_peaks
 }
 
 /* The normal equations, upper triangle, and the right-hand side (eqs. 19-22). */
-static SS_XDATA real_t ss_S[SS_MAX_PARAMS][SS_MAX_PARAMS];
+/* ss_S: in the scratch XRAM (above), with the assignment's state */
 static SS_XDATA real_t ss_T[SS_MAX_PARAMS];
 #ifdef __SDCC
 /* 1/x for a positive normal float x below 2^126 (the model's denominator, in [0.83,
  * 3.21], and the LU's pivots) without SDCC's __fsdiv (1650 clocks): a seed from a table
- * of 1/m at the midpoints of 256
- * mantissa intervals (relative error below 2^-9), its exponent set from x's, and one
+ * of 1/m at the midpoints of 256 mantissa intervals (relative error below 2^-9; the
+ * table keeps mantissa bits 22-8 of each, 512 B of flash instead of 1 KB, which adds
+ * below 2^-15), its exponent set from x's, and one
  * Newton step r (2 - x r), which squares the error: below 4e-6 relative, some 800
  * clocks. The host reference divides (the regression bounds the difference). */
-static const SS_CODE float kRecip[256] = {
-    9.980506897e-01f, 9.941747785e-01f, 9.903288484e-01f, 9.865125418e-01f, 9.827255011e-01f, 9.789674878e-01f, 9.752380848e-01f, 9.715369940e-01f,
-    9.678639174e-01f, 9.642184377e-01f, 9.606003761e-01f, 9.570093751e-01f, 9.534450769e-01f, 9.499072433e-01f, 9.463955760e-01f, 9.429097772e-01f,
-    9.394495487e-01f, 9.360146523e-01f, 9.326047301e-01f, 9.292196035e-01f, 9.258589745e-01f, 9.225225449e-01f, 9.192100763e-01f, 9.159212708e-01f,
-    9.126559496e-01f, 9.094138741e-01f, 9.061946869e-01f, 9.029982090e-01f, 8.998242617e-01f, 8.966724873e-01f, 8.935427666e-01f, 8.904348016e-01f,
-    8.873483539e-01f, 8.842832446e-01f, 8.812392354e-01f, 8.782161474e-01f, 8.752136827e-01f, 8.722316623e-01f, 8.692699671e-01f, 8.663282394e-01f,
-    8.634064198e-01f, 8.605042100e-01f, 8.576214314e-01f, 8.547579050e-01f, 8.519134521e-01f, 8.490878940e-01f, 8.462809920e-01f, 8.434925675e-01f,
-    8.407225013e-01f, 8.379705548e-01f, 8.352365494e-01f, 8.325203061e-01f, 8.298217058e-01f, 8.271405697e-01f, 8.244766593e-01f, 8.218298554e-01f,
-    8.191999793e-01f, 8.165869117e-01f, 8.139904737e-01f, 8.114104867e-01f, 8.088467717e-01f, 8.062992096e-01f, 8.037676811e-01f, 8.012519479e-01f,
-    7.987519503e-01f, 7.962675095e-01f, 7.937984467e-01f, 7.913446426e-01f, 7.889060378e-01f, 7.864823341e-01f, 7.840735316e-01f, 7.816793919e-01f,
-    7.792998552e-01f, 7.769347429e-01f, 7.745839357e-01f, 7.722473741e-01f, 7.699248195e-01f, 7.676162124e-01f, 7.653213739e-01f, 7.630402446e-01f,
-    7.607726455e-01f, 7.585185170e-01f, 7.562776804e-01f, 7.540500760e-01f, 7.518355250e-01f, 7.496339679e-01f, 7.474452257e-01f, 7.452692986e-01f,
-    7.431059480e-01f, 7.409551144e-01f, 7.388167381e-01f, 7.366906404e-01f, 7.345767617e-01f, 7.324749827e-01f, 7.303851843e-01f, 7.283072472e-01f,
-    7.262411118e-01f, 7.241867185e-01f, 7.221438885e-01f, 7.201125026e-01f, 7.180925608e-01f, 7.160839438e-01f, 7.140864730e-01f, 7.121001482e-01f,
-    7.101248503e-01f, 7.081604600e-01f, 7.062069178e-01f, 7.042641044e-01f, 7.023319602e-01f, 7.004104257e-01f, 6.984993219e-01f, 6.965986490e-01f,
-    6.947082877e-01f, 6.928281188e-01f, 6.909581423e-01f, 6.890982389e-01f, 6.872483492e-01f, 6.854082942e-01f, 6.835781336e-01f, 6.817576289e-01f,
-    6.799468994e-01f, 6.781457067e-01f, 6.763540506e-01f, 6.745718122e-01f, 6.727989316e-01f, 6.710354090e-01f, 6.692810655e-01f, 6.675358415e-01f,
-    6.657997370e-01f, 6.640726328e-01f, 6.623544693e-01f, 6.606451869e-01f, 6.589446664e-01f, 6.572529078e-01f, 6.555697918e-01f, 6.538952589e-01f,
-    6.522293091e-01f, 6.505717635e-01f, 6.489226818e-01f, 6.472819448e-01f, 6.456494331e-01f, 6.440251470e-01f, 6.424090266e-01f, 6.408010125e-01f,
-    6.392009854e-01f, 6.376089454e-01f, 6.360248327e-01f, 6.344485879e-01f, 6.328800917e-01f, 6.313193440e-01f, 6.297662854e-01f, 6.282208562e-01f,
-    6.266829967e-01f, 6.251526475e-01f, 6.236297488e-01f, 6.221142411e-01f, 6.206060648e-01f, 6.191052198e-01f, 6.176115870e-01f, 6.161251664e-01f,
-    6.146458387e-01f, 6.131736636e-01f, 6.117084622e-01f, 6.102502942e-01f, 6.087990403e-01f, 6.073547006e-01f, 6.059171557e-01f, 6.044864058e-01f,
-    6.030624509e-01f, 6.016451120e-01f, 6.002344489e-01f, 5.988304019e-01f, 5.974329114e-01f, 5.960419178e-01f, 5.946573615e-01f, 5.932792425e-01f,
-    5.919075012e-01f, 5.905420780e-01f, 5.891829729e-01f, 5.878300667e-01f, 5.864834189e-01f, 5.851428509e-01f, 5.838084221e-01f, 5.824800730e-01f,
-    5.811578035e-01f, 5.798414350e-01f, 5.785310864e-01f, 5.772265792e-01f, 5.759280324e-01f, 5.746352673e-01f, 5.733482838e-01f, 5.720670223e-01f,
-    5.707915425e-01f, 5.695216656e-01f, 5.682575107e-01f, 5.669988990e-01f, 5.657458305e-01f, 5.644983649e-01f, 5.632563233e-01f, 5.620197654e-01f,
-    5.607886314e-01f, 5.595628619e-01f, 5.583423972e-01f, 5.571272969e-01f, 5.559175014e-01f, 5.547128916e-01f, 5.535135269e-01f, 5.523192883e-01f,
-    5.511302352e-01f, 5.499463081e-01f, 5.487673879e-01f, 5.475935936e-01f, 5.464247465e-01f, 5.452609062e-01f, 5.441020131e-01f, 5.429480672e-01f,
-    5.417989492e-01f, 5.406547189e-01f, 5.395152569e-01f, 5.383806229e-01f, 5.372507572e-01f, 5.361256599e-01f, 5.350052118e-01f, 5.338894725e-01f,
-    5.327783823e-01f, 5.316718817e-01f, 5.305699706e-01f, 5.294725895e-01f, 5.283797979e-01f, 5.272914767e-01f, 5.262076259e-01f, 5.251281857e-01f,
-    5.240532160e-01f, 5.229826570e-01f, 5.219163895e-01f, 5.208545327e-01f, 5.197969675e-01f, 5.187436938e-01f, 5.176946521e-01f, 5.166498423e-01f,
-    5.156092644e-01f, 5.145728588e-01f, 5.135406256e-01f, 5.125125051e-01f, 5.114884973e-01f, 5.104686022e-01f, 5.094527602e-01f, 5.084409118e-01f,
-    5.074331164e-01f, 5.064292550e-01f, 5.054294467e-01f, 5.044335127e-01f, 5.034415126e-01f, 5.024533868e-01f, 5.014691353e-01f, 5.004887581e-01f,
+static const SS_CODE uint16_t kRecip[256] = {
+    0x7F80, 0x7E82, 0x7D86, 0x7C8C, 0x7B93, 0x7A9D, 0x79A9, 0x78B6, 0x77C5, 0x76D7, 0x75E9, 0x74FE, 0x7414, 0x732D, 0x7246, 0x7162,
+    0x707F, 0x6F9E, 0x6EBF, 0x6DE1, 0x6D05, 0x6C2A, 0x6B51, 0x6A79, 0x69A3, 0x68CF, 0x67FC, 0x672A, 0x665A, 0x658C, 0x64BF, 0x63F3,
+    0x6329, 0x6260, 0x6198, 0x60D2, 0x600E, 0x5F4A, 0x5E88, 0x5DC7, 0x5D08, 0x5C4A, 0x5B8D, 0x5AD1, 0x5A17, 0x595D, 0x58A5, 0x57EF,
+    0x5739, 0x5685, 0x55D2, 0x5520, 0x546F, 0x53BF, 0x5310, 0x5263, 0x51B7, 0x510B, 0x5061, 0x4FB8, 0x4F10, 0x4E69, 0x4DC3, 0x4D1E,
+    0x4C7B, 0x4BD8, 0x4B36, 0x4A95, 0x49F5, 0x4956, 0x48B9, 0x481C, 0x4780, 0x46E5, 0x464B, 0x45B2, 0x4519, 0x4482, 0x43EC, 0x4356,
+    0x42C1, 0x422E, 0x419B, 0x4109, 0x4078, 0x3FE8, 0x3F58, 0x3EC9, 0x3E3C, 0x3DAF, 0x3D23, 0x3C97, 0x3C0D, 0x3B83, 0x3AFA, 0x3A72,
+    0x39EA, 0x3964, 0x38DE, 0x3859, 0x37D4, 0x3751, 0x36CE, 0x364C, 0x35CA, 0x354A, 0x34C9, 0x344A, 0x33CC, 0x334E, 0x32D0, 0x3254,
+    0x31D8, 0x315D, 0x30E2, 0x3068, 0x2FEF, 0x2F76, 0x2EFE, 0x2E87, 0x2E11, 0x2D9A, 0x2D25, 0x2CB0, 0x2C3C, 0x2BC8, 0x2B56, 0x2AE3,
+    0x2A71, 0x2A00, 0x2990, 0x2920, 0x28B0, 0x2841, 0x27D3, 0x2765, 0x26F8, 0x268B, 0x261F, 0x25B4, 0x2549, 0x24DE, 0x2474, 0x240B,
+    0x23A2, 0x233A, 0x22D2, 0x226B, 0x2204, 0x219E, 0x2138, 0x20D3, 0x206E, 0x200A, 0x1FA6, 0x1F42, 0x1EE0, 0x1E7D, 0x1E1B, 0x1DBA,
+    0x1D59, 0x1CF8, 0x1C98, 0x1C39, 0x1BDA, 0x1B7B, 0x1B1D, 0x1ABF, 0x1A62, 0x1A05, 0x19A8, 0x194C, 0x18F1, 0x1896, 0x183B, 0x17E1,
+    0x1787, 0x172D, 0x16D4, 0x167C, 0x1623, 0x15CB, 0x1574, 0x151D, 0x14C6, 0x1470, 0x141A, 0x13C5, 0x1370, 0x131B, 0x12C6, 0x1272,
+    0x121F, 0x11CC, 0x1179, 0x1126, 0x10D4, 0x1082, 0x1031, 0x0FE0, 0x0F8F, 0x0F3F, 0x0EEF, 0x0E9F, 0x0E50, 0x0E01, 0x0DB3, 0x0D64,
+    0x0D16, 0x0CC9, 0x0C7C, 0x0C2F, 0x0BE2, 0x0B96, 0x0B4A, 0x0AFE, 0x0AB3, 0x0A68, 0x0A1D, 0x09D3, 0x0989, 0x093F, 0x08F6, 0x08AC,
+    0x0864, 0x081B, 0x07D3, 0x078B, 0x0743, 0x06FC, 0x06B5, 0x066E, 0x0628, 0x05E2, 0x059C, 0x0556, 0x0511, 0x04CC, 0x0487, 0x0443,
+    0x03FE, 0x03BB, 0x0377, 0x0334, 0x02F0, 0x02AE, 0x026B, 0x0229, 0x01E7, 0x01A5, 0x0163, 0x0122, 0x00E1, 0x00A0, 0x0060, 0x0020,
 };
 
 typedef union {
@@ -528,16 +624,19 @@ static real_t ss_recip(real_t x)
     /* in XRAM's first page (the medium model's default), so that no float lives in
        a spill location of internal RAM across the calls */
     static ss_fbits r, v;
+    uint16_t k;
     uint8_t e;
     v.f = x;
     /* x = 1.m x 2^(E - 127), m's top 8 bits index the table; 1/x = (1/1.m) x 2^(127 - E) */
-    r.f = kRecip[(uint8_t)((v.b[2] << 1) | (v.b[1] >> 7))];
+    k = kRecip[(uint8_t)((v.b[2] << 1) | (v.b[1] >> 7))];
     e = (uint8_t)((v.b[3] << 1) | (v.b[2] >> 7));  /* E */
-    /* the table's values are in (0.5, 1]: exponent field 126 (or 127 for 1.0, never
-       at a midpoint); the result's is 126 + 127 - E */
+    /* the table's values are in (0.5, 1): exponent field 126; the result's is 126 + 127
+       - E; the seed's mantissa bits 22-8 come from the table, 7-0 are 0 */
     e = (uint8_t)(253 - e);
     r.b[3] = (uint8_t)(e >> 1);
-    r.b[2] = (uint8_t)((r.b[2] & 0x7F) | (uint8_t)(e << 7));
+    r.b[2] = (uint8_t)((uint8_t)(k >> 8) | (uint8_t)(e << 7));
+    r.b[1] = (uint8_t)k;
+    r.b[0] = 0;
     v.f = x * r.f;  /* v is free again: the Newton step's temporary */
     v.f = R(2) - v.f;
     return r.f * v.f;
@@ -783,7 +882,8 @@ uint8_t ss_optics(const SS_XD ss_params_t *p, const SS_XD ss_derived_t *d, real_
 }
 
 #ifndef __SDCC
-void ss_process(const SS_XD uint16_t *image, const SS_XD ss_params_t *p, const SS_XD ss_derived_t *d, SS_XD ss_result_t *r)
+void ss_process(const SS_XD uint16_t *image, const SS_XD ss_params_t *p, const SS_XD ss_derived_t *d, uint16_t sun_q8,
+                uint16_t exposure_us, SS_XD ss_result_t *r)
 {
     static ss_peaks_t pk;
     static ss_assign_t as;
@@ -800,7 +900,8 @@ void ss_process(const SS_XD uint16_t *image, const SS_XD ss_params_t *p, const S
     ss_segment(image, r->bg, top, p->peak_pct, p->dip_pct, &pk);
     r->peaks = pk.count;
     r->peak = pk.peak;
-    e = p->reserved & SS_OPT_STRAY ? ss_assign_stray(&pk, p, d, &as) : ss_assign(&pk, d, p->spacing_tol_px, &as);
+    e = p->reserved & SS_OPT_PAPER ? ss_assign(&pk, d, p->spacing_tol_px, &as)
+                                   : ss_assign_stray(image, r->bg, &pk, p, d, sun_q8, exposure_us, &as);
     if (e != SS_OK) {
         r->fault = e;
         return;
@@ -822,3 +923,5 @@ void ss_process(const SS_XD uint16_t *image, const SS_XD ss_params_t *p, const S
     r->fault = ss_optics(p, d, r->m_x, r->m_y, r->s0);
 }
 #endif
+#undef st
+#undef ss_S

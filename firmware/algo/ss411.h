@@ -43,7 +43,7 @@ enum ss_fault {
     SS_FAULT_SINGULAR = 6,      /* the NLSQ normal equations are singular */
     SS_FAULT_DIVERGED = 7,      /* the fit left the array or an amplitude went negative */
     SS_FAULT_FIELD = 8,         /* the positions have no outside direction (eq. 16) */
-    SS_FAULT_AMBIGUOUS = 9      /* ss_assign_stray: no set of peaks is clearly the sun's */
+    SS_FAULT_AMBIGUOUS = 10     /* ss_assign_stray: more than one set of peaks could be the sun's (9 is the firmware's failed check, protocol.h) */
 };
 
 /* Tests of a float in XRAM without SDCC's float compares (a call each; SDCC's floats are
@@ -64,7 +64,7 @@ typedef struct {
     uint8_t peak_pct;      /* segmentation threshold, % of the image peak (25) */
     uint8_t dip_pct;       /* dip that separates peaks, % drop from the peak (33) */
     uint8_t max_iter;      /* NLSQ iteration cap (10) */
-    uint8_t reserved;      /* host only: SS_OPT_STRAY selects ss_assign_stray in ss_process */
+    uint8_t reserved;      /* host only: SS_OPT_PAPER makes ss_process use ss_assign alone */
     real_t tol_px;         /* NLSQ exit when both position updates are below this (pixels) */
     real_t spacing_tol_px; /* eq. 5: largest accepted sqrt(Phi), pixels */
     /* Sensor constants (Table 4): m, rad, m, m, -, m */
@@ -112,14 +112,20 @@ typedef struct {
 void ss_default_params(SS_XD ss_params_t *p);
 void ss_derive(const SS_XD ss_params_t *p, SS_XD ss_derived_t *d) SS_REENT;
 
-/* Dark level: the smallest mean of 32 blocks of 8 pixels. */
+#ifndef __SDCC
+/* Dark level: the smallest mean of 32 blocks of 8 pixels (host only: the firmware forms
+ * it during the readout, hal.c det_readout). */
 uint16_t ss_background(const SS_XD uint16_t *image);
+#endif
 /* Physical peaks of image - bg (clipped at 0); top is the image's brightest code (the
  * readout finds it: det_acquire's return value), peak_pct of top - bg the threshold. */
 void ss_segment(const SS_XD uint16_t *image, uint16_t bg, uint16_t top, uint8_t peak_pct, uint8_t dip_pct,
                 SS_XD ss_peaks_t *out);
-/* Eq. 5 over the five (four peaks) or four (three peaks) cases. Returns SS_OK or a fault. */
+#ifndef __SDCC
+/* The paper's assignment, eq. 5 over the five (four peaks) or four (three peaks) cases
+ * (host only: the reference's SS_OPT_PAPER). Returns SS_OK or a fault. */
 uint8_t ss_assign(const SS_XD ss_peaks_t *pk, const SS_XD ss_derived_t *d, real_t spacing_tol_px, SS_XD ss_assign_t *out) SS_REENT;
+#endif
 /* NLSQ start from the assignment (sub-pixel peak interpolation, pair-averaged). */
 void ss_nlsq_init(const SS_XD uint16_t *image, uint16_t bg, const SS_XD ss_peaks_t *pk, const SS_XD ss_assign_t *as,
                   const SS_XD ss_derived_t *d, SS_XD ss_fit_t *fit) SS_REENT;
@@ -148,15 +154,35 @@ typedef struct {
     real_t rms;
     real_t s0[3];
 } ss_result_t;
+/* The sun's line brightness: ADC counts per us of exposure at the peak of a line at
+ * normal incidence, x 256 (the flash configuration's sun_q8; docs/ICD.md). The default
+ * is the board model's: 5800 V/s per unit irradiance, the 0.68 divider, 2.2 V over 4096
+ * codes: 7.34 counts per us on a line centred on a pixel, 6.8 as the mean over the
+ * line's position within the pixel (firmware/README.md, "Stray light"). */
+#define SS_SUN_Q8_DEFAULT 5674u
+/* More than four physical peaks (a glint, albedo): the set whose pair spacings match the
+ * mask (eq. 5) and whose lines are as bright as the sun's at its direction (sun_q8 x
+ * exposure x the fall-off), rejecting the rest; SS_FAULT_AMBIGUOUS when two such sets
+ * point to different directions. Up to four peaks: ss_assign. */
+uint8_t ss_assign_stray(const SS_XD uint16_t *image, uint16_t bg, const SS_XD ss_peaks_t *pk, const SS_XD ss_params_t *p,
+                        const SS_XD ss_derived_t *d, uint16_t sun_q8, uint16_t exposure_us, SS_XD ss_assign_t *out) SS_REENT;
+#ifdef __SDCC
+/* XRAM the algorithms use only within a call (ss_assign_stray's search, an NLSQ
+ * iteration's normal equations, ss_derive's sine in its last three floats): between
+ * their calls the caller may use the first SS_SCRATCH_FREE floats (main.c: the optics'
+ * results). */
+#define SS_SCRATCH_FREE 30
+typedef union {
+    float f[SS_MAX_PARAMS * SS_MAX_PARAMS];
+    float s[SS_MAX_PARAMS][SS_MAX_PARAMS];
+} ss_scratch_t;
+extern SS_XDATA ss_scratch_t ss_scratch;
+#endif
 #ifndef __SDCC
-/* The stray-light assignment (firmware/README.md, "Stray light"; host only: on SDCC it
- * does not fit the flash budget yet). With more than four physical peaks (a glint,
- * albedo) it picks the set whose pair spacings match the mask (eq. 5) and whose
- * brightness, the fall-off of its direction taken out, marks it as the sun's, rejects
- * the rest, and gives SS_FAULT_AMBIGUOUS when another set could be the sun's. */
-#define SS_OPT_STRAY 0x01
-uint8_t ss_assign_stray(const ss_peaks_t *pk, const ss_params_t *p, const ss_derived_t *d, ss_assign_t *out);
-void ss_process(const SS_XD uint16_t *image, const SS_XD ss_params_t *p, const SS_XD ss_derived_t *d, SS_XD ss_result_t *r);
+#define SS_OPT_PAPER 0x01
+/* exposure_us: the image's integration time, sun_q8 as above */
+void ss_process(const SS_XD uint16_t *image, const SS_XD ss_params_t *p, const SS_XD ss_derived_t *d, uint16_t sun_q8,
+                uint16_t exposure_us, SS_XD ss_result_t *r);
 #endif
 
 #endif

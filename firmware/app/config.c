@@ -22,6 +22,7 @@ void config_defaults(void)
     cfg.target_counts = 2400;
     cfg.min_counts = 300;
     ss_default_params(&cfg.algo);
+    cfg.sun_q8 = SS_SUN_Q8_DEFAULT;
     cfg.crc = 0;
 }
 

@@ -11,7 +11,7 @@
 #define PATCH_FIRST 0x7400u      /* patch area: 0x7400-0x79FF, three pages (code grew into 0x7000-0x73FF: the seam correction) */
 #define PATCH_END 0x7A00u
 #define CONFIG_MAGIC 0x5353u     /* "SS" */
-#define CONFIG_VERSION 2        /* 2: the seam correction (ss_params_t.seam_px) */
+#define CONFIG_VERSION 3        /* 2: the seam correction (ss_params_t.seam_px); 3: sun_q8 */
 
 #define MODE_ON_SYNC 0           /* measure only when SYNC arrives */
 #define MODE_CONTINUOUS 1        /* measure back to back; SYNC restarts at once */
@@ -25,6 +25,9 @@ typedef struct {
     uint16_t target_counts;      /* auto-exposure: brightest pixel above the dark level */
     uint16_t min_counts;         /* below this the image is too dark for a fix */
     ss_params_t algo;
+    /* the stray-light rule's sun line (ss_assign_stray): ADC counts per us of exposure in
+       the 5 pixels around a line's peak at normal incidence, x 256 (SS_SUN_Q8_DEFAULT) */
+    uint16_t sun_q8;
     uint16_t crc;                /* CRC-16/MCRF4XX of the bytes before it */
 } fw_config_t;
 

@@ -24,7 +24,10 @@
 #include "ss411.h"
 
 __xdata uint16_t ss_image[SS_PIXELS];   /* 512 B: the frame */
-__xdata uint16_t ss_exposure_us = 300;  /* current integration time */
+/* The integration time of the image read last (the report and the simulator's image dump
+   take it from here), and the one the next exposure gets (auto-exposure sets it). */
+__xdata uint16_t ss_exposure_us = 300;
+static __xdata uint16_t exposure_set = 300;
 static __xdata uint16_t top, top_inv;   /* the frame's brightest code, and its complement */
 static __pdata uint16_t bg;             /* the dark level */
 static __xdata uint16_t bg_inv, image_crc;
@@ -79,7 +82,7 @@ static void set_state(uint8_t s)
 
 /* Auto-exposure: up to four readouts, each scaling the integration time so that the
    brightest pixel lands near cfg.target_counts above the dark level. After each readout:
-   AGAIN to expose again (at ss_exposure_us), or the image's fault. */
+   AGAIN to expose again (at exposure_set), or the image's fault. */
 #define AGAIN 0xFF
 static uint8_t exposure_next(void)
 {
@@ -90,22 +93,22 @@ static uint8_t exposure_next(void)
         return SS_OK;
     }
     if (top >= SATURATION_CODE) {
-        if (ss_exposure_us <= EXPOSURE_MIN_US) {
+        if (exposure_set <= EXPOSURE_MIN_US) {
             m_status |= STATUS_SATURATED | STATUS_EXPOSURE_LIMIT;
             return SS_FAULT_SATURATED;
         }
-        ss_exposure_us = ss_exposure_us / 4 > EXPOSURE_MIN_US ? ss_exposure_us / 4 : EXPOSURE_MIN_US;
+        exposure_set = exposure_set / 4 > EXPOSURE_MIN_US ? exposure_set / 4 : EXPOSURE_MIN_US;
         goto again;
     }
-    next = signal ? (uint32_t)ss_exposure_us * cfg.target_counts / signal : (uint32_t)cfg.exposure_max_us;
+    next = signal ? (uint32_t)exposure_set * cfg.target_counts / signal : (uint32_t)cfg.exposure_max_us;
     if (next > cfg.exposure_max_us) next = cfg.exposure_max_us;
     if (next < EXPOSURE_MIN_US) next = EXPOSURE_MIN_US;
     /* within -50 % / +40 % of the target: use this image, aim the next one */
     if (signal >= cfg.target_counts / 2 && signal <= cfg.target_counts + cfg.target_counts / 2 * 4 / 5) {
-        ss_exposure_us = (uint16_t)next;
+        exposure_set = (uint16_t)next;
         return SS_OK;
     }
-    if (signal < cfg.target_counts / 2 && ss_exposure_us >= cfg.exposure_max_us) {
+    if (signal < cfg.target_counts / 2 && exposure_set >= cfg.exposure_max_us) {
         m_status |= STATUS_EXPOSURE_LIMIT;
         if (signal < cfg.min_counts) {
             m_status |= STATUS_DARK;
@@ -113,7 +116,7 @@ static uint8_t exposure_next(void)
         }
         return SS_OK;
     }
-    ss_exposure_us = (uint16_t)next;
+    exposure_set = (uint16_t)next;
 again:
     if (++attempt < 4) return AGAIN;
     /* the last image stands unless it is unusable */
@@ -129,11 +132,14 @@ again:
 }
 
 /* The result of the measurement (a fault, or the fit's positions through the optics). */
+/* s0: x, y, z, m_x, m_y; s1: x, y, z again. In the algorithms' scratch XRAM (ss411.h),
+   free between their calls. */
+#define s0 ss_scratch.f
+#define s1 (ss_scratch.f + 5)
 static void finish(uint8_t fault)
 {
-    static __xdata float s0[5], s1[3];
     static __xdata uint8_t k, diff;
-    memset(s0, 0, sizeof(s0));
+    memset(s0, 0, 5 * sizeof(float));
     if (fault == SS_OK) {
         stage_begin(STAGE_OPTICS);
         s0[3] = fit.mx1 + 0.5f * derived.sx_px;
@@ -148,9 +154,9 @@ static void finish(uint8_t fault)
            configuration's CRC, the image's CRC, the complements */
         ss_optics(&cfg.algo, &derived, s0[3], s0[4], s1);
         diff = 0;
-        for (k = 0; k < sizeof(s1); k++) diff |= ((__xdata uint8_t *)s0)[k] ^ ((__xdata uint8_t *)s1)[k];
+        for (k = 0; k < 3 * sizeof(float); k++) diff |= ((__xdata uint8_t *)s0)[k] ^ ((__xdata uint8_t *)s1)[k];
         if (diff || !(fit.rms < RMS_MAX) || !inputs_ok()) fault = FW_FAULT_CHECK;
-        if (fault != SS_OK) memset(s0, 0, sizeof(s0));
+        if (fault != SS_OK) memset(s0, 0, 5 * sizeof(float));
     }
     if (fault == FW_FAULT_CHECK) {
         /* A failed check: the measurement is made again at once and the last report
@@ -188,9 +194,9 @@ static uint8_t measure_start(void)
     stage_begin(STAGE_ACQUISITION);
     attempt = 0;
     m_status = 0;
-    if (cfg.exposure_us) ss_exposure_us = cfg.exposure_us;
+    if (cfg.exposure_us) exposure_set = cfg.exposure_us;
     set_state(ST_EXPOSE);
-    det_start(ss_exposure_us);
+    det_start(exposure_set);
     return det_left() ? GOING_ON : step_expose();
 }
 
@@ -204,9 +210,10 @@ static uint8_t step_expose(void)
     uint8_t fault;
     for (;;) {
         top = det_readout(ss_image, &bg);
+        ss_exposure_us = exposure_set;
         fault = exposure_next();
         if (fault != AGAIN) break;
-        det_start(ss_exposure_us);
+        det_start(exposure_set);
         if (det_left()) return GOING_ON;
     }
     image_crc = det_crc;
@@ -252,7 +259,7 @@ static uint8_t step_segment(void)
     ss_segment(ss_image, bg, top, cfg.algo.peak_pct, cfg.algo.dip_pct, &peaks);
     stage_end(STAGE_SEGMENTATION);
     stage_begin(STAGE_ASSIGNMENT);
-    fault = ss_assign(&peaks, &derived, cfg.algo.spacing_tol_px, &assign);
+    fault = ss_assign_stray(ss_image, bg, &peaks, &cfg.algo, &derived, cfg.sun_q8, ss_exposure_us, &assign);
     if (fault == SS_OK) ss_nlsq_init(ss_image, bg, &peaks, &assign, &derived, &fit);
     stage_end(STAGE_ASSIGNMENT);
     if (fault != SS_OK) {

@@ -1,6 +1,8 @@
 #include "reference.h"
 
 #include <math.h>
+
+#include <algorithm>
 #include <stdint.h>
 
 namespace ss_double {
@@ -23,7 +25,7 @@ void fill(P& q, const Params& p) {
     q.peak_pct = static_cast<uint8_t>(p.peak_pct);
     q.dip_pct = static_cast<uint8_t>(p.dip_pct);
     q.max_iter = static_cast<uint8_t>(p.max_iter);
-    q.reserved = p.stray_light ? 1 : 0;  // SS_OPT_STRAY
+    q.reserved = p.paper_assignment ? 1 : 0;  // SS_OPT_PAPER
     q.tol_px = static_cast<T>(p.tol_px);
     q.spacing_tol_px = static_cast<T>(p.spacing_tol_px);
     q.h = static_cast<T>(p.sensor.h);
@@ -56,14 +58,16 @@ Result convert(const R& r) {
 
 }  // namespace
 
-Result process(const AdcImage& image, const Params& p, Precision precision) {
+Result process(const AdcImage& image, const Params& p, Precision precision, unsigned exposure_us) {
+    const auto sun = static_cast<uint16_t>(p.sun_q8);
+    const auto t = static_cast<uint16_t>(std::min(exposure_us, 65535u));
     if (precision == Precision::Double) {
         ss_double::ss_params_t q;
         ss_double::ss_derived_t d;
         ss_double::ss_result_t r;
         fill(q, p);
         ss_double::ss_derive(&q, &d);
-        ss_double::ss_process(image.data(), &q, &d, &r);
+        ss_double::ss_process(image.data(), &q, &d, sun, t, &r);
         return convert(r);
     }
     ss_float::ss_params_t q;
@@ -71,7 +75,7 @@ Result process(const AdcImage& image, const Params& p, Precision precision) {
     ss_float::ss_result_t r;
     fill(q, p);
     ss_float::ss_derive(&q, &d);
-    ss_float::ss_process(image.data(), &q, &d, &r);
+    ss_float::ss_process(image.data(), &q, &d, sun, t, &r);
     return convert(r);
 }
 
@@ -86,7 +90,8 @@ const char* fault_name(unsigned fault) {
     case 6: return "singular";
     case 7: return "diverged";
     case 8: return "field";
-    case 9: return "ambiguous";
+    case 9: return "check";
+    case 10: return "ambiguous";
     default: return "unknown";
     }
 }

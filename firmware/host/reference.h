@@ -18,7 +18,8 @@ enum class Precision { Double, Float };
 struct Params {
     unsigned peak_pct = 25, dip_pct = 33, max_iter = 10;
     double tol_px = 1e-4, spacing_tol_px = 5.0;
-    bool stray_light = false;  // ss_assign_stray instead of the firmware's ss_assign (host only)
+    bool paper_assignment = false;  // ss_assign alone (the paper's cases; no stray-light rule)
+    unsigned sun_q8 = 5674;         // the sun's line: counts per us at normal incidence x 256 (SS_SUN_Q8_DEFAULT)
     iss::optics::SensorParams sensor;  // h, rho, psi, phi, n, pitch, D_x, D_y
 };
 
@@ -34,7 +35,9 @@ struct Result {
 
 using AdcImage = std::array<uint16_t, 256>;
 
-Result process(const AdcImage& image, const Params& p, Precision precision);
+// exposure_us: the image's integration time (the stray-light rule's absolute brightness;
+// with 0 no set of more than four peaks is the sun's).
+Result process(const AdcImage& image, const Params& p, Precision precision, unsigned exposure_us = 0);
 const char* fault_name(unsigned fault);
 
 }  // namespace ss411

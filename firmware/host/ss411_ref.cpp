@@ -48,8 +48,10 @@ int main(int argc, char** argv) {
     app.add_option("--peak-pct", params.peak_pct, "segmentation threshold, % of the image peak")
         ->check(CLI::Range(1, 99));
     app.add_option("--dip-pct", params.dip_pct, "segmentation dip, % below the peak")->check(CLI::Range(1, 99));
-    app.add_flag("--stray-light", params.stray_light,
-                 "the stray-light assignment (ss_assign_stray, host only) instead of the firmware's");
+    app.add_flag("--paper-assignment", params.paper_assignment,
+                 "the paper's cases alone (ss_assign: no fix beyond four peaks) instead of the firmware's stray-light rule");
+    app.add_option("--sun-q8", params.sun_q8, "the sun's line: ADC counts per us at normal incidence x 256 (the flash configuration's sun_q8)")
+        ->check(CLI::Range(1, 65535));
     app.add_flag("--ideal-detector", ideal, "--frames: a perfect detector (no noise, no fixed pattern)");
     app.add_option("--detector-seed", seed, "--frames: detector noise seed");
     app.add_option("--peak-volts", target_v, "--frames: exposure that puts the brightest pixel this far above dark");
@@ -93,7 +95,7 @@ int main(int argc, char** argv) {
     std::map<std::string, size_t> faults;
     nlohmann::json rows = nlohmann::json::array();
     for (const auto& r : recs) {
-        const ss411::Result res = ss411::process(r.codes, params, prec);
+        const ss411::Result res = ss411::process(r.codes, params, prec, r.exposure_us);
         double err = NAN;
         if (res.valid() && r.sun) {
             err = iss::optics::angle_between_deg(res.s0, *r.sun);

@@ -1,12 +1,15 @@
 // The assignment rules of firmware/algo/ss411.c on the host (double, as the off-line
-// reference builds them): the firmware's ss_assign (eq. 5 over the paper's cases) and the
-// stray-light ss_assign_stray (firmware/README.md, "Stray light"), on peak lists built
-// from the sensor's spacings.
+// reference builds them): the firmware's ss_assign_stray (eq. 5 and the sun's absolute
+// line brightness, firmware/README.md "Stray light") and the paper's ss_assign, on
+// images built from the sensor's spacings: each source's four lines as Gaussian-like
+// profiles whose 5-pixel sums are the brightness the rule expects of the sun there
+// (K x exposure x cos x Fresnel transmission, computed here from the physics, not from
+// the firmware's table), segmented by ss_segment as the firmware does.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
-#include <utility>
 #include <vector>
 
 namespace ss_assign_test {
@@ -19,6 +22,9 @@ namespace {
 
 using namespace ss_assign_test;
 
+constexpr unsigned kExposure = 400;  // us
+constexpr double kBg = 160;          // dark level, counts
+
 struct Sensor {
     ss_params_t p{};
     ss_derived_t d{};
@@ -26,159 +32,222 @@ struct Sensor {
         ss_default_params(&p);
         ss_derive(&p, &d);
     }
+    // The sun's fall-off (cos x Fresnel transmission relative to normal incidence) of the
+    // outside direction at mean pair positions (m_x, m_y) (eqs. 15-16).
+    double fall_off(double m_x, double m_y) const {
+        const double u = (d.kx * m_x + p.rho_x) / p.h, w = (d.ky * m_y + p.rho_y) / p.h, q = u * u + w * w;
+        const double n = p.n_glass, c2 = (1 - (n * n - 1) * q) / (1 + q);
+        if (c2 <= 0) return 0;
+        const double c = std::sqrt(c2), s2 = 1 - c2, ct = std::sqrt(1 - s2 / (n * n));
+        const double rs = (c - n * ct) / (c + n * ct), rp = (n * c - ct) / (n * c + ct), r0 = (n - 1) / (n + 1);
+        return c * (1 - (rs * rs + rp * rp) / 2) / (1 - r0 * r0);
+    }
+    // What the rule expects in the 5 pixels around a sun line there, counts.
+    double expected(double m_x, double m_y) const {
+        return SS_SUN_Q8_DEFAULT / 256.0 * kExposure * fall_off(m_x, m_y);
+    }
 };
 
-// A peak list from (pixel, value) pairs, sorted by pixel as the segmentation stores them.
-ss_peaks_t peaks(std::vector<std::pair<int, int>> v) {
-    std::sort(v.begin(), v.end());
+// A line of 5-pixel sum `flux` centred at `c` (a Gaussian of 3 px FWHM, sampled).
+void add_line(std::array<double, SS_PIXELS>& e, double c, double flux) {
+    constexpr double kSigma = 3.0 / 2.3548;
+    std::array<double, SS_PIXELS> prof{};
+    for (int k = 0; k < SS_PIXELS; ++k) prof[k] = std::exp(-0.5 * (k - c) * (k - c) / (kSigma * kSigma));
+    const int k0 = static_cast<int>(std::lround(c));
+    double sum = 0;
+    for (int k = std::max(0, k0 - 2); k <= std::min(SS_PIXELS - 1, k0 + 2); ++k) sum += prof[k];
+    for (int k = 0; k < SS_PIXELS; ++k) e[k] += flux * prof[k] / sum;
+}
+
+// A source at mean pair positions (m_x, m_y) whose lines carry `scale` of what the rule
+// expects of the sun there.
+void add_source(std::array<double, SS_PIXELS>& e, const Sensor& s, double m_x, double m_y, double scale) {
+    const double flux = scale * s.expected(m_x, m_y);
+    add_line(e, m_x - s.d.sx_px / 2, flux);
+    add_line(e, m_x + s.d.sx_px / 2, flux);
+    add_line(e, m_y - s.d.sy_px / 2, flux);
+    add_line(e, m_y + s.d.sy_px / 2, flux);
+}
+
+struct Frame {
+    std::array<uint16_t, SS_PIXELS> image{};
     ss_peaks_t pk{};
-    pk.count = static_cast<uint8_t>(v.size());
-    for (size_t i = 0; i < v.size() && i < SS_MAX_PEAKS; ++i) {
-        pk.index[i] = static_cast<uint8_t>(v[i].first);
-        pk.value[i] = static_cast<uint16_t>(v[i].second);
+    ss_assign_t as{};
+    uint8_t fault = 0;
+};
+
+Frame assign(const Sensor& s, const std::array<double, SS_PIXELS>& e) {
+    Frame f;
+    uint16_t top = 0;
+    for (int k = 0; k < SS_PIXELS; ++k) {
+        f.image[k] = static_cast<uint16_t>(std::lround(std::min(4095.0, kBg + e[k])));
+        top = std::max(top, f.image[k]);
     }
-    return pk;
-}
-
-// The four lines of a source at mean pair positions (m_x, m_y), pixels, rounded.
-std::vector<std::pair<int, int>> lines(const Sensor& s, double m_x, double m_y, int value) {
-    return {{static_cast<int>(std::lround(m_x - s.d.sx_px / 2)), value},
-            {static_cast<int>(std::lround(m_x + s.d.sx_px / 2)), value},
-            {static_cast<int>(std::lround(m_y - s.d.sy_px / 2)), value},
-            {static_cast<int>(std::lround(m_y + s.d.sy_px / 2)), value}};
-}
-
-std::vector<std::pair<int, int>> operator+(std::vector<std::pair<int, int>> a, const std::vector<std::pair<int, int>>& b) {
-    a.insert(a.end(), b.begin(), b.end());
-    return a;
+    ss_segment(f.image.data(), static_cast<uint16_t>(kBg), top, s.p.peak_pct, s.p.dip_pct, &f.pk);
+    f.fault = ss_assign_stray(f.image.data(), static_cast<uint16_t>(kBg), &f.pk, &s.p, &s.d, SS_SUN_Q8_DEFAULT, kExposure,
+                              &f.as);
+    return f;
 }
 
 // The pixels the assignment gave lines A, B, C, D.
-std::vector<int> assigned(const ss_peaks_t& pk, const ss_assign_t& as) {
-    return {pk.index[as.phys[0]], pk.index[as.phys[1]], pk.index[as.phys[2]], pk.index[as.phys[3]]};
+std::vector<int> assigned(const Frame& f) {
+    return {f.pk.index[f.as.phys[0]], f.pk.index[f.as.phys[1]], f.pk.index[f.as.phys[2]], f.pk.index[f.as.phys[3]]};
 }
 
-TEST(Ss411Assign, FourCleanPeaksBothRulesAgree) {
-    Sensor s;
-    const ss_peaks_t pk = peaks(lines(s, 150, 100, 1600));
-    ss_assign_t a{}, b{};
-    ASSERT_EQ(ss_assign(&pk, &s.d, s.p.spacing_tol_px, &a), SS_OK);
-    ASSERT_EQ(ss_assign_stray(&pk, &s.p, &s.d, &b), SS_OK);
-    EXPECT_EQ(a.type, 0);
-    EXPECT_EQ(b.type, 0);
-    EXPECT_EQ(assigned(pk, a), assigned(pk, b));
-    EXPECT_EQ(assigned(pk, b), (std::vector<int>{133, 167, 94, 106}));
+// The pixels of a source's lines A, B, C, D.
+std::vector<int> lines(const Sensor& s, double m_x, double m_y) {
+    return {static_cast<int>(std::lround(m_x - s.d.sx_px / 2)), static_cast<int>(std::lround(m_x + s.d.sx_px / 2)),
+            static_cast<int>(std::lround(m_y - s.d.sy_px / 2)), static_cast<int>(std::lround(m_y + s.d.sy_px / 2))};
 }
 
-TEST(Ss411Assign, EvenlySpacedFourPeaksAreTypeZeroNotAnOverlapReading) {
-    // 110 121 132 143: the x pair around the y pair; the types 1 and 4 readings fit too
-    // but leave a peak out and are subsets of the type 0 set: no ambiguity.
+TEST(Ss411Assign, TheSunAloneAtAnyAngleIsItsOwnSet) {
+    // on the axis, 45 and 62 deg off: the fall-off table follows cos x Fresnel
     Sensor s;
-    const ss_peaks_t pk = peaks({{110, 2600}, {121, 2650}, {132, 2580}, {143, 2620}});
-    ss_assign_t as{};
-    ASSERT_EQ(ss_assign_stray(&pk, &s.p, &s.d, &as), SS_OK);
-    EXPECT_EQ(as.type, 0);
-    EXPECT_EQ(assigned(pk, as), (std::vector<int>{110, 143, 121, 132}));
+    for (const auto& m : std::vector<std::array<double, 2>>{{127, 127}, {160, 160}, {191, 127}}) {
+        std::array<double, SS_PIXELS> e{};
+        add_source(e, s, m[0], m[1], 1.0);
+        const Frame f = assign(s, e);
+        ASSERT_EQ(f.pk.count, 4);
+        ASSERT_EQ(f.fault, SS_OK) << m[0] << " " << m[1] << " fall-off " << s.fall_off(m[0], m[1]);
+        EXPECT_EQ(f.as.type, 0);
+        EXPECT_EQ(assigned(f), lines(s, m[0], m[1]));
+    }
+}
+
+TEST(Ss411Assign, LinesBrighterOrDimmerThanTheSunAreNoFix) {
+    // the same four lines at 0.88 and 1.15 of the sun's brightness (outside -7 % / +10 %):
+    // no set is kept (the paper's cases alone would take them)
+    Sensor s;
+    for (double scale : {0.88, 1.15}) {
+        std::array<double, SS_PIXELS> e{};
+        add_source(e, s, 140, 110, scale);
+        const Frame f = assign(s, e);
+        ASSERT_EQ(f.pk.count, 4);
+        EXPECT_EQ(f.fault, SS_FAULT_SPACING) << scale;
+        EXPECT_EQ(f.as.type, 255);
+        ss_assign_t paper{};
+        EXPECT_EQ(ss_assign(&f.pk, &s.d, s.p.spacing_tol_px, &paper), SS_OK);
+    }
+    for (double scale : {0.95, 1.07}) {
+        std::array<double, SS_PIXELS> e{};
+        add_source(e, s, 140, 110, scale);
+        EXPECT_EQ(assign(s, e).fault, SS_OK) << scale;
+    }
+}
+
+TEST(Ss411Assign, GlintOfHalfTheSunsIrradianceIsRejected) {
+    // The sun 62 deg off and a glint 14 deg off at half its irradiance: on the array the
+    // glint's lines are as bright as the sun's (0.5 x 0.97 against 0.48), and its set
+    // matches the mask as well; eight peaks, the sun's four chosen.
+    Sensor s;
+    std::array<double, SS_PIXELS> e{};
+    add_source(e, s, 191, 127, 1.0);
+    add_source(e, s, 110, 105, 0.5);  // 0.5 of the sun's expectation at its own direction
+    ASSERT_NEAR(0.5 * s.expected(110, 105) / s.expected(191, 127), 1.01, 0.01);
+    const Frame f = assign(s, e);
+    ASSERT_EQ(f.pk.count, 8);
+    ASSERT_EQ(f.fault, SS_OK);
+    EXPECT_EQ(f.as.type, 0);
+    EXPECT_EQ(assigned(f), lines(s, 191, 127));
+    ss_assign_t paper{};
+    EXPECT_EQ(ss_assign(&f.pk, &s.d, s.p.spacing_tol_px, &paper), SS_FAULT_MANY_PEAKS);
+}
+
+TEST(Ss411Assign, AMixedSetThatMatchesByCoincidenceIsAmbiguous) {
+    // The glint at (90, 150): the set of the sun's x pair and the glint's y pair points
+    // 23 px further off in y, where the sun's lines would be as bright as the glint's
+    // are: two kept sets, no fix.
+    Sensor s;
+    std::array<double, SS_PIXELS> e{};
+    add_source(e, s, 191, 127, 1.0);
+    add_source(e, s, 90, 150, 0.5);
+    const double mixed = 0.5 * s.expected(90, 150) / s.expected(191, 150);
+    ASSERT_GT(mixed, 0.93);
+    ASSERT_LT(mixed, 1.10);
+    const Frame f = assign(s, e);
+    ASSERT_EQ(f.pk.count, 8);
+    EXPECT_EQ(f.fault, SS_FAULT_AMBIGUOUS);
+}
+
+TEST(Ss411Assign, AGlintAloneIsNeverTakenForTheSun) {
+    // only the glint's four lines (the sun outside the field of the array): no fix
+    Sensor s;
+    std::array<double, SS_PIXELS> e{};
+    add_source(e, s, 90, 150, 0.5);
+    const Frame f = assign(s, e);
+    ASSERT_EQ(f.pk.count, 4);
+    EXPECT_EQ(f.fault, SS_FAULT_SPACING);
+}
+
+TEST(Ss411Assign, ASecondSetAsBrightAsTheSunsIsAmbiguous) {
+    // two sources whose lines both match the sun's brightness at their directions (a
+    // glint as bright as the sun): no fix rather than a guess
+    Sensor s;
+    std::array<double, SS_PIXELS> e{};
+    add_source(e, s, 191, 127, 1.0);
+    add_source(e, s, 90, 150, 1.0);
+    const Frame f = assign(s, e);
+    ASSERT_EQ(f.pk.count, 8);
+    EXPECT_EQ(f.fault, SS_FAULT_AMBIGUOUS);
+    EXPECT_EQ(f.as.type, 255);
 }
 
 TEST(Ss411Assign, ThreePeaksGiveTheOverlapType) {
-    // A and C on one physical peak (type 1): x pair 100-133, y pair 100-111
+    // lines A and C on one pixel (type 1): three peaks, the shared one left out of the
+    // brightness test
     Sensor s;
-    const ss_peaks_t pk = peaks({{100, 4200}, {111, 2500}, {133, 2550}});
-    ss_assign_t a{}, b{};
-    ASSERT_EQ(ss_assign(&pk, &s.d, s.p.spacing_tol_px, &a), SS_OK);
-    ASSERT_EQ(ss_assign_stray(&pk, &s.p, &s.d, &b), SS_OK);
-    EXPECT_EQ(a.type, 1);
-    EXPECT_EQ(b.type, 1);
-    EXPECT_EQ(assigned(pk, b), (std::vector<int>{100, 133, 100, 111}));
+    const double m_y = 140, m_x = m_y - s.d.sy_px / 2 + s.d.sx_px / 2;  // A = C
+    std::array<double, SS_PIXELS> e{};
+    add_source(e, s, m_x, m_y, 1.0);
+    const Frame f = assign(s, e);
+    ASSERT_EQ(f.pk.count, 3);
+    ASSERT_EQ(f.fault, SS_OK);
+    EXPECT_EQ(f.as.type, 1);
+    const auto l = lines(s, m_x, m_y);
+    EXPECT_EQ(assigned(f), l);
+    ss_assign_t paper{};
+    ASSERT_EQ(ss_assign(&f.pk, &s.d, s.p.spacing_tol_px, &paper), SS_OK);
+    EXPECT_EQ(paper.type, 1);
 }
 
-TEST(Ss411Assign, GlintOfHalfTheBrightnessIsRejected) {
-    // The sun on the axis (m = 127) and a glint 40 deg off at half the sun's irradiance:
-    // its lines are 0.5 x cos 40 deg = 0.38 of the sun's. Eight peaks: the firmware's
-    // rule gives up, the stray-light rule picks the sun's four.
+TEST(Ss411Assign, TooFewPeaksAndOutsideTheField) {
     Sensor s;
-    const ss_peaks_t pk = peaks(lines(s, 127, 127, 2600) + lines(s, 100, 160, 990));
-    ASSERT_EQ(pk.count, 8);
-    ss_assign_t a{}, b{};
-    EXPECT_EQ(ss_assign(&pk, &s.d, s.p.spacing_tol_px, &a), SS_FAULT_MANY_PEAKS);
-    ASSERT_EQ(ss_assign_stray(&pk, &s.p, &s.d, &b), SS_OK);
-    EXPECT_EQ(b.type, 0);
-    EXPECT_EQ(assigned(pk, b), (std::vector<int>{110, 144, 121, 133}));
+    std::array<double, SS_PIXELS> two{};
+    add_line(two, 100, 3000);
+    add_line(two, 133, 3000);
+    EXPECT_EQ(assign(s, two).fault, SS_FAULT_FEW_PEAKS);
+    // mean positions near the array's start: X = Y = -4.8 mm, beyond the critical angle;
+    // lines as bright as the sun's on the axis
+    std::array<double, SS_PIXELS> edge{};
+    for (int k : lines(s, 22, 22)) add_line(edge, k, s.expected(127, 127));
+    const Frame f = assign(s, edge);
+    ASSERT_EQ(f.pk.count, 4);
+    EXPECT_EQ(f.fault, SS_FAULT_SPACING);
 }
 
-TEST(Ss411Assign, GlintAsBrightAsTheSunAfterTheFallOffIsAmbiguous) {
-    // The same geometry with the glint's lines 0.8 of the sun's: over cos 40 deg it is
-    // as bright a source as the sun (within the factor 1.5): no fix rather than a guess.
+TEST(Ss411Assign, LongExposuresScaleTheLineSums) {
+    // The sun 73 deg off at 1.6 ms: K x exposure (35,460 counts) above 2^15, so E and the
+    // line sums are scaled alike; the same lines at twice the exposure are not the sun's.
     Sensor s;
-    const ss_peaks_t pk = peaks(lines(s, 127, 127, 2600) + lines(s, 100, 160, 2080));
-    ss_assign_t as{};
-    EXPECT_EQ(ss_assign_stray(&pk, &s.p, &s.d, &as), SS_FAULT_AMBIGUOUS);
-    EXPECT_EQ(as.type, 255);
-}
-
-TEST(Ss411Assign, GlintBrighterThanTheSunsLinesIsNeverTakenForTheSun) {
-    // The sun 70 deg off axis (its lines dimmed by the cosine and the Fresnel loss) and a
-    // glint of half its irradiance 34 deg off: the glint's raw lines are 1.4 times the
-    // sun's. The glint's own set is 1.7 times dimmer than the sun once the fall-off is
-    // taken out, but a set mixing the glint's x pair with the sun's y pair comes within
-    // the factor 1.5 of the sun: no fix, and never the glint's direction.
-    Sensor s;
-    const ss_peaks_t pk = peaks(lines(s, 85, 185, 1300) + lines(s, 150, 100, 1850));
-    ss_assign_t as{};
-    EXPECT_EQ(ss_assign_stray(&pk, &s.p, &s.d, &as), SS_FAULT_AMBIGUOUS);
-    // with the glint's raw lines at 700, the mixed sets' pairs differ by more than 1.5 and
-    // are no candidates: the sun's own set is taken
-    const ss_peaks_t dimmer = peaks(lines(s, 85, 185, 1300) + lines(s, 150, 100, 700));
-    ASSERT_EQ(ss_assign_stray(&dimmer, &s.p, &s.d, &as), SS_OK);
-    EXPECT_EQ(assigned(dimmer, as), (std::vector<int>{68, 102, 179, 191}));
-}
-
-TEST(Ss411Assign, BrightPeakLeftUnexplainedMeansNoFix) {
-    // Only a dim set matches the mask; a much brighter peak fits no pair: the sun's
-    // lines did not make a set, and the dim set is not reported as the sun.
-    Sensor s;
-    const ss_peaks_t pk = peaks(lines(s, 127, 127, 900) + std::vector<std::pair<int, int>>{{200, 3000}});
-    ss_assign_t as{};
-    EXPECT_EQ(ss_assign_stray(&pk, &s.p, &s.d, &as), SS_FAULT_AMBIGUOUS);
-}
-
-TEST(Ss411Assign, PairsOfInconsistentBrightnessAreNotASet) {
-    // an x pair at 2600 and a y pair at 1000 (ratio 2.6 > 1.5), and a stray peak that
-    // fits no pair: no candidate
-    Sensor s;
-    const ss_peaks_t pk = peaks({{110, 2600}, {144, 2600}, {180, 1000}, {191, 1000}, {240, 900}});
-    ss_assign_t as{};
-    EXPECT_EQ(ss_assign_stray(&pk, &s.p, &s.d, &as), SS_FAULT_SPACING);
-}
-
-TEST(Ss411Assign, UpToFourPeaksFollowThePapersCasesThenTheBrightnessTest) {
-    // the same four peaks alone: the stray-light rule takes ss_assign's choice (the paper's
-    // cases, the firmware's behaviour on clean images) and then rejects it, as a pair 2.6
-    // times dimmer than the other is no sun's (a glint line taken for a sun line)
-    Sensor s;
-    const ss_peaks_t pk = peaks({{110, 2600}, {144, 2600}, {180, 1000}, {191, 1000}});
-    ss_assign_t a{}, b{};
-    EXPECT_EQ(ss_assign(&pk, &s.d, s.p.spacing_tol_px, &a), SS_OK);
-    EXPECT_EQ(ss_assign_stray(&pk, &s.p, &s.d, &b), SS_FAULT_AMBIGUOUS);
-}
-
-TEST(Ss411Assign, TooFewPeaksAndNoMatch) {
-    Sensor s;
-    ss_assign_t as{};
-    const ss_peaks_t two = peaks({{100, 2000}, {133, 2000}});
-    EXPECT_EQ(ss_assign_stray(&two, &s.p, &s.d, &as), SS_FAULT_FEW_PEAKS);
-    const ss_peaks_t none = peaks({{20, 2000}, {90, 2000}, {160, 2000}, {200, 2000}, {230, 2000}});
-    EXPECT_EQ(ss_assign_stray(&none, &s.p, &s.d, &as), SS_FAULT_SPACING);
-    EXPECT_EQ(ss_assign(&none, &s.d, s.p.spacing_tol_px, &as), SS_FAULT_MANY_PEAKS);
-}
-
-TEST(Ss411Assign, SetOutsideTheFieldIsNoCandidate) {
-    // mean positions near the array's start: X = Y = -4.8 mm, beyond the critical angle
-    Sensor s;
-    const ss_peaks_t pk = peaks(lines(s, 20, 20, 2600) + std::vector<std::pair<int, int>>{{240, 900}});
-    ss_assign_t as{};
-    EXPECT_EQ(ss_assign_stray(&pk, &s.p, &s.d, &as), SS_FAULT_SPACING);
+    const double m_x = 200, m_y = 127;
+    ASSERT_GT(SS_SUN_Q8_DEFAULT / 256.0 * 1600, 32768.0);
+    ASSERT_LT(s.fall_off(m_x, m_y), 0.3);
+    std::array<double, SS_PIXELS> e{};
+    const double flux = SS_SUN_Q8_DEFAULT / 256.0 * 1600 * s.fall_off(m_x, m_y);
+    for (int k : lines(s, m_x, m_y)) add_line(e, k, flux);
+    Frame f;
+    uint16_t top = 0;
+    for (int k = 0; k < SS_PIXELS; ++k) {
+        f.image[k] = static_cast<uint16_t>(std::lround(std::min(4095.0, kBg + e[k])));
+        top = std::max(top, f.image[k]);
+    }
+    ss_segment(f.image.data(), static_cast<uint16_t>(kBg), top, s.p.peak_pct, s.p.dip_pct, &f.pk);
+    ASSERT_EQ(f.pk.count, 4);
+    EXPECT_EQ(ss_assign_stray(f.image.data(), static_cast<uint16_t>(kBg), &f.pk, &s.p, &s.d, SS_SUN_Q8_DEFAULT, 1600, &f.as),
+              SS_OK);
+    EXPECT_EQ(assigned(f), lines(s, m_x, m_y));
+    EXPECT_EQ(ss_assign_stray(f.image.data(), static_cast<uint16_t>(kBg), &f.pk, &s.p, &s.d, SS_SUN_Q8_DEFAULT, 3200, &f.as),
+              SS_FAULT_SPACING);
 }
 
 }  // namespace

@@ -5,14 +5,15 @@ Generates a frame set with a glint and/or Earth albedo (`iss8051 frames generate
 --random N --glint G --albedo A --seed S`), runs the firmware image over it (one SYNC per
 frame, the sun vector requested at the end of each frame, every ADC image dumped), and
 processes the image each reported measurement used with the host reference (ss411_ref,
-double) twice: with the firmware's assignment and with the stray-light assignment
-(--stray-light, ss_assign_stray). Prints one row per chain: frames, valid fixes, valid %,
-max error against the truth over the valid fixes, and wrong fixes (valid status, more
-than --wrong-deg from the truth), plus the faults. Checks (each optional): the firmware
-and the host reference with its assignment agree within --agreement-deg on every common
-fix and on validity; the stray-light chain has at least --min-valid-stray of the frames
-valid and at most --max-wrong-stray wrong fixes; --max-error-all bounds every chain's
-error. Exit 0 on success, 1 on a failed check, 2 on bad usage or a tool failure."""
+double, the image's exposure from the dump) twice: with the firmware's assignment (the
+stray-light rule, ss_assign_stray) and with the paper's alone (--paper-assignment, no fix
+beyond four peaks). Prints one row per chain: frames, valid fixes, valid %, max error
+against the truth over the valid fixes, and wrong fixes (valid status, more than
+--wrong-deg from the truth), plus the faults. Checks (each optional): the firmware and
+the host reference with its assignment agree within --agreement-deg on every common fix
+and on validity; the firmware has at least --min-valid-stray of the frames valid and at
+most --max-wrong-stray wrong fixes; --max-error-all bounds the error of every chain but
+the paper's. Exit 0 on success, 1 on a failed check, 2 on bad usage or a tool failure."""
 import argparse
 import json
 import math
@@ -62,17 +63,21 @@ def main():
     ap.add_argument("--period", type=float, default=0.15)
     ap.add_argument("--wrong-deg", type=float, default=1.0)
     ap.add_argument("--agreement-deg", type=float, help="firmware vs host reference (its assignment)")
-    ap.add_argument("--min-valid-stray", type=float, help="fraction of frames the stray-light chain must fix")
-    ap.add_argument("--max-wrong-stray", type=int, help="wrong fixes allowed in the stray-light chain")
-    ap.add_argument("--max-error-all", type=float, help="largest error of a valid fix in any chain, deg")
-    ap.add_argument("--min-valid-all", type=float, help="fraction of frames every chain must fix")
+    ap.add_argument("--min-valid-stray", type=float, help="fraction of frames the firmware must fix")
+    ap.add_argument("--max-wrong-stray", type=int, help="wrong fixes allowed the firmware")
+    ap.add_argument("--max-error-all", type=float, help="largest error of a valid fix, firmware and host reference, deg")
+    ap.add_argument("--min-valid-all", type=float, help="fraction of frames the firmware and the host reference must fix")
     ap.add_argument("--json", help="write the table here")
+    ap.add_argument("--keep", help="keep the frames, images, report and host results in this directory")
     a = ap.parse_args()
     if a.frames < 1 or (a.glint <= 0 and a.albedo <= 0):
         print("stray_light: give --frames >= 1 and --glint and/or --albedo", file=sys.stderr)
         return 2
 
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmpdir:
+        tmp = a.keep or tmpdir
+        if a.keep:
+            os.makedirs(tmp, exist_ok=True)
         frames = os.path.join(tmp, "stray.frames")
         gen = [a.iss, "frames", "generate", "--random", str(a.frames), "--seed", str(a.seed), "--out", frames]
         if a.glint > 0:
@@ -93,7 +98,7 @@ def main():
             print(f"stray_light: the simulator exited with {p.returncode}")
             return 2
         refs = {}
-        for name, extra in (("host", []), ("stray", ["--stray-light"])):
+        for name, extra in (("host", []), ("paper", ["--paper-assignment"])):
             out = os.path.join(tmp, f"{name}.json")
             p = run([a.ref, "--images", images, "--json", out] + extra)
             if p.returncode != 0:
@@ -109,13 +114,13 @@ def main():
     failures = []
     if len(replies) != a.frames:
         failures.append(f"{len(replies)} sun-vector replies for {a.frames} frames")
-    fw_rows, host_rows, stray_rows = [], [], []
+    fw_rows, host_rows, paper_rows = [], [], []
     worst_agree = 0.0
     for pk in replies:
         fl = pk["fields"]
         fw_valid = bool(fl["status"] & 1)
         fw_rows.append((fw_valid, pk.get("error_deg"), f"fault {fl['fault']}"))
-        for name, rows in (("host", host_rows), ("stray", stray_rows)):
+        for name, rows in (("host", host_rows), ("paper", paper_rows)):
             h = refs[name].get(fl["frame"])
             if h is None:
                 failures.append(f"acquisition {fl['frame']}: no image in the dump")
@@ -134,7 +139,7 @@ def main():
 
     table = [summarize("firmware (simulator)", fw_rows, a.wrong_deg),
              summarize("host reference, firmware's assignment", host_rows, a.wrong_deg),
-             summarize("host reference, stray-light assignment", stray_rows, a.wrong_deg)]
+             summarize("host reference, paper's assignment", paper_rows, a.wrong_deg)]
     what = " ".join(x for x in (f"glint {a.glint}" if a.glint > 0 else "", f"albedo {a.albedo}" if a.albedo > 0 else "") if x)
     print(f"stray_light: {a.frames} frames, {what}, seed {a.seed} (wrong: valid and more than {a.wrong_deg} deg off)")
     print(f"  {'chain':40} {'frames':>6} {'valid':>6} {'valid %':>8} {'max err deg':>12} {'wrong':>6}  faults")
@@ -145,13 +150,12 @@ def main():
     if a.agreement_deg is not None:
         print(f"  firmware vs host reference: max {worst_agree:.6f} deg over common fixes (tolerance {a.agreement_deg})")
 
-    stray = table[2]
-    if a.min_valid_stray is not None and stray["valid"] < a.min_valid_stray * stray["frames"]:
-        failures.append(f"stray-light chain: {stray['valid']} of {stray['frames']} valid, "
-                        f"below {a.min_valid_stray:.0%}")
-    if a.max_wrong_stray is not None and stray["wrong"] > a.max_wrong_stray:
-        failures.append(f"stray-light chain: {stray['wrong']} wrong fixes (at most {a.max_wrong_stray})")
-    for t in table:
+    fw = table[0]
+    if a.min_valid_stray is not None and fw["valid"] < a.min_valid_stray * fw["frames"]:
+        failures.append(f"firmware: {fw['valid']} of {fw['frames']} valid, below {a.min_valid_stray:.1%}")
+    if a.max_wrong_stray is not None and fw["wrong"] > a.max_wrong_stray:
+        failures.append(f"firmware: {fw['wrong']} wrong fixes (at most {a.max_wrong_stray})")
+    for t in table[:2]:
         if a.max_error_all is not None and t["valid"] and t["max_error_deg"] > a.max_error_all:
             failures.append(f"{t['chain']}: max error {t['max_error_deg']:.4f} deg above {a.max_error_all}")
         if a.min_valid_all is not None and t["valid"] < a.min_valid_all * t["frames"]:
