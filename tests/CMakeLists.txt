@@ -99,8 +99,10 @@ if(ISS8051_BUILD_FIRMWARE)
   # within 1 deg). The 240-frame sets: scripts/stray_light.sh.
   set(_stray ${CMAKE_CURRENT_SOURCE_DIR}/firmware/stray_light.py --iss $<TARGET_FILE:iss8051>
              --ref $<TARGET_FILE:ss411_ref> --image ${SS411_ASM_IHX} --frames 24 --agreement-deg 0.001)
+  # (24 frames: the firmware fixes 24, the host reference with the paper's cases 7)
   add_test(NAME ss411_stray_glint
-           COMMAND ${Python3_EXECUTABLE} ${_stray} --glint 0.5 --seed 1 --min-valid-stray 0.5 --max-wrong-stray 0)
+           COMMAND ${Python3_EXECUTABLE} ${_stray} --glint 0.5 --seed 1 --min-valid-stray 0.9 --max-wrong-stray 0
+                   --max-error-all 1.0)
   add_test(NAME ss411_stray_albedo
            COMMAND ${Python3_EXECUTABLE} ${_stray} --albedo 0.3 --seed 1 --min-valid-all 1.0 --max-error-all 1.0)
   # Every firmware image (asm, C, library multiply; spinning) on 20 frames: no reset, every

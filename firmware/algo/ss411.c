@@ -272,17 +272,16 @@ uint8_t ss_assign(const SS_XD ss_peaks_t *pk, const SS_XD ss_derived_t *d, real_
  * peaks these are the paper's four cases, with four its five). A set is kept when it
  * points inside the field (75 deg) and the dimmer of its pairs' lines (each pair's
  * dimmer line, a shared peak left out: a stray line on top brightens a line, never
- * dims it) is within SS_STRAY_LO..SS_STRAY_HI of E at the set's direction. Its score is
- * that line's misfit |l - E| / E plus Phi / 16 (1 px^2 of eq. 5 counts as 6 % of E). The
- * kept set of four distinct peaks with the smallest score is chosen (types 1-4 only
- * when there is none, as the paper considers them only for three peaks). No fix
- * (SS_FAULT_AMBIGUOUS) when another kept set of the same kind, on a peak the chosen one
- * leaves out and pointing elsewhere (a mean position 1 px or more away), scores within
- * SS_STRAY_MARGIN of it. Integers throughout (positions in 1/16 px, X / h in Q8, the
- * fall-off from a table, brightness in counts): the target and the host make the same
- * choice. */
+ * dims it) is within SS_STRAY_LO..SS_STRAY_HI of E at the set's direction; beyond four
+ * peaks a shared peak must also carry two lines (1.25 E). Its score is that line's
+ * misfit |l - E| / E plus Phi / 16 (1 px^2 of eq. 5 counts as 6 % of E); up to four
+ * peaks a set of four distinct peaks comes first (the paper). The best score is chosen;
+ * no fix (SS_FAULT_AMBIGUOUS) when another kept set on a peak the chosen one leaves out
+ * scores within SS_STRAY_MARGIN of it. Integers throughout (positions in 1/16 px, X / h
+ * in Q8, the fall-off from a table, brightness in counts): the target and the host make
+ * the same choice. */
 #define SS_STRAY_LO 18u       /* the line at least E - 18/256 E (0.93 E) */
-#define SS_STRAY_HI 26u       /* ... at most E + 26/256 E (1.10 E) */
+#define SS_STRAY_HI 38u       /* ... at most E + 38/256 E (1.15 E: albedo adds to the lines) */
 #define SS_STRAY_MARGIN 20u   /* score units: 1/256 of E */
 #define SS_STRAY_QMAX 45397u  /* q = (X^2 + Y^2) / h^2 at 75 deg off axis (n = 1.51), Q16 */
 
@@ -435,6 +434,10 @@ static void ss_stray_set(void)
         w = st.sum[st.p[k]];
         if (w < q) q = w;
     }
+    /* among stray peaks, a shared peak (types 1-4: A in 1 and 3, B in 2 and 4) must carry
+       two lines: at least 1.25 E in its 5 pixels (up to four peaks there is no other
+       reading, and two lines 3 px apart may give less) */
+    if (t && st.n > 4 && st.sum[st.p[!(t & 1)]] < ex + (ex >> 2)) return;
     /* its misfit |q - E| / E in Q8, at most SS_STRAY_LO below E, SS_STRAY_HI above */
     i = q < ex ? SS_STRAY_LO : SS_STRAY_HI;
     q = q > ex ? q - ex : ex - q;
@@ -449,7 +452,9 @@ static void ss_stray_set(void)
         }
     }
     if (m > i) return;
-    st.score = (v >> 4) + m + (t ? 0x4000 : 0);
+    /* up to four peaks a set of four distinct ones comes first (the paper's cases: types
+       1-4 only for three peaks); among stray peaks all compete */
+    st.score = (v >> 4) + m + (t && st.n <= 4 ? 0x4000 : 0);
     st.bits = kPeakBit[st.p[0]] | kPeakBit[st.p[1]] | kPeakBit[st.p[2]] | kPeakBit[st.p[3]];
 }
 

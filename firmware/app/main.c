@@ -59,8 +59,11 @@ static __xdata uint16_t code_ref, code_ref_inv, scan_addr, scan_crc;
 #define STATUS_DARK 0x04
 #define STATUS_EXPOSURE_LIMIT 0x08
 
-/* The fit's rms residual of a good image stays below a few tens of counts (docs/RELIABILITY.md) */
-#define RMS_MAX 200.0f
+/* The fit's rms residual of a clean image stays below a few tens of counts
+   (docs/RELIABILITY.md); stray lines within the fit's reach of a sun line add to it: up
+   to 400 counts the fits of the glint sets were within 0.7 deg, above it some were off
+   by more than 1 deg (firmware/README.md, "Stray light") */
+#define RMS_MAX 400.0f
 
 /* Saturation shows as codes near the divider's ceiling (docs/BOARD.md: 3798). */
 #define SATURATION_CODE 3700

@@ -115,10 +115,10 @@ TEST(Ss411Assign, TheSunAloneAtAnyAngleIsItsOwnSet) {
 }
 
 TEST(Ss411Assign, LinesBrighterOrDimmerThanTheSunAreNoFix) {
-    // the same four lines at 0.88 and 1.15 of the sun's brightness (outside -7 % / +10 %):
+    // the same four lines at 0.88 and 1.22 of the sun's brightness (outside -7 % / +15 %):
     // no set is kept (the paper's cases alone would take them)
     Sensor s;
-    for (double scale : {0.88, 1.15}) {
+    for (double scale : {0.88, 1.22}) {
         std::array<double, SS_PIXELS> e{};
         add_source(e, s, 140, 110, scale);
         const Frame f = assign(s, e);
@@ -128,7 +128,7 @@ TEST(Ss411Assign, LinesBrighterOrDimmerThanTheSunAreNoFix) {
         ss_assign_t paper{};
         EXPECT_EQ(ss_assign(&f.pk, &s.d, s.p.spacing_tol_px, &paper), SS_OK);
     }
-    for (double scale : {0.95, 1.07}) {
+    for (double scale : {0.95, 1.12}) {
         std::array<double, SS_PIXELS> e{};
         add_source(e, s, 140, 110, scale);
         EXPECT_EQ(assign(s, e).fault, SS_OK) << scale;
@@ -163,7 +163,7 @@ TEST(Ss411Assign, AMixedSetThatMatchesByCoincidenceIsAmbiguous) {
     add_source(e, s, 90, 150, 0.5);
     const double mixed = 0.5 * s.expected(90, 150) / s.expected(191, 150);
     ASSERT_GT(mixed, 0.93);
-    ASSERT_LT(mixed, 1.10);
+    ASSERT_LT(mixed, 1.15);
     const Frame f = assign(s, e);
     ASSERT_EQ(f.pk.count, 8);
     EXPECT_EQ(f.fault, SS_FAULT_AMBIGUOUS);
@@ -208,6 +208,23 @@ TEST(Ss411Assign, ThreePeaksGiveTheOverlapType) {
     ss_assign_t paper{};
     ASSERT_EQ(ss_assign(&f.pk, &s.d, s.p.spacing_tol_px, &paper), SS_OK);
     EXPECT_EQ(paper.type, 1);
+}
+
+TEST(Ss411Assign, AmongStrayPeaksTheSunsOverlapTypeIsNotPassedOverForAFourPeakSet) {
+    // The sun with lines B and C on one peak (type 2) and a glint: beyond four peaks the
+    // paper's preference for four distinct peaks would take a set mixing a sun pair and a
+    // glint pair whenever one matches; here every set competes by its score, and a shared
+    // peak must carry two lines (1.25 E).
+    Sensor s;
+    const double m_y = 150, m_x = m_y - s.d.sy_px / 2 - s.d.sx_px / 2;  // B = C
+    std::array<double, SS_PIXELS> e{};
+    add_source(e, s, m_x, m_y, 1.0);
+    add_source(e, s, 100, 130, 0.5);
+    const Frame f = assign(s, e);
+    ASSERT_EQ(f.pk.count, 7);
+    ASSERT_EQ(f.fault, SS_OK);
+    EXPECT_EQ(f.as.type, 2);
+    EXPECT_EQ(assigned(f), lines(s, m_x, m_y));
 }
 
 TEST(Ss411Assign, TooFewPeaksAndOutsideTheField) {

@@ -62,6 +62,7 @@ def main():
     ap.add_argument("--albedo", type=float, default=0.0)
     ap.add_argument("--period", type=float, default=0.15)
     ap.add_argument("--wrong-deg", type=float, default=1.0)
+    ap.add_argument("--rms-max", type=float, default=400.0, help="the firmware's residual bound (main.c RMS_MAX), counts")
     ap.add_argument("--agreement-deg", type=float, help="firmware vs host reference (its assignment)")
     ap.add_argument("--min-valid-stray", type=float, help="fraction of frames the firmware must fix")
     ap.add_argument("--max-wrong-stray", type=int, help="wrong fixes allowed the firmware")
@@ -116,6 +117,7 @@ def main():
         failures.append(f"{len(replies)} sun-vector replies for {a.frames} frames")
     fw_rows, host_rows, paper_rows = [], [], []
     worst_agree = 0.0
+    residual_checks = 0
     for pk in replies:
         fl = pk["fields"]
         fw_valid = bool(fl["status"] & 1)
@@ -129,7 +131,11 @@ def main():
             rows.append((h["fault"] == "ok", h.get("error_deg"), h["fault"]))
         h = refs["host"].get(fl["frame"])
         if a.agreement_deg is not None and h is not None:
-            if fw_valid != (h["fault"] == "ok"):
+            # the firmware's residual check (main.c RMS_MAX) has no counterpart in the host
+            # reference: a fit above it is fault 9 there, a fix here
+            if not fw_valid and fl["fault"] == 9 and h["fault"] == "ok" and h["rms"] >= a.rms_max:
+                residual_checks += 1
+            elif fw_valid != (h["fault"] == "ok"):
                 failures.append(f"acquisition {fl['frame']}: firmware valid={fw_valid}, host reference {h['fault']}")
             elif fw_valid:
                 d = angle_deg([fl["x"], fl["y"], fl["z"]], h["s0"])
@@ -148,7 +154,8 @@ def main():
         print(f"  {t['chain']:40} {t['frames']:6} {t['valid']:6} {t['valid_pct']:8.1f} {t['max_error_deg']:12.4f} "
               f"{t['wrong']:6}  {faults}")
     if a.agreement_deg is not None:
-        print(f"  firmware vs host reference: max {worst_agree:.6f} deg over common fixes (tolerance {a.agreement_deg})")
+        print(f"  firmware vs host reference: max {worst_agree:.6f} deg over common fixes (tolerance {a.agreement_deg}); "
+              f"{residual_checks} fits above the firmware's residual bound ({a.rms_max:g} counts: fault 9 there)")
 
     fw = table[0]
     if a.min_valid_stray is not None and fw["valid"] < a.min_valid_stray * fw["frames"]:
