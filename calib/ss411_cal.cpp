@@ -567,7 +567,7 @@ int campaign(const Tools& t, const CampaignOptions& o) {
             if (!(f.at("status").get<unsigned>() & 1)) continue;
             const auto it = by_fw.find(f.at("frame").get<uint64_t>());
             if (it == by_fw.end()) continue;
-            const ss411::Result res = ss411::process(it->second->codes, rp, ss411::Precision::Double);
+            const ss411::Result res = ss411::process(it->second->codes, rp, ss411::Precision::Double, it->second->exposure_us);
             if (!res.valid()) {
                 ++ref_missing;
                 continue;

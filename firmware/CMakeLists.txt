@@ -36,9 +36,9 @@ foreach(src ${SS411_SOURCES})
   if(base STREQUAL "ss411")
     # Fewer long-lived temporaries, so fewer spill locations in internal RAM (SDCC
     # keeps the spills of non-reentrant functions in DSEG, never overlaid). Induction
-    # variables stay on (ss_segment turns them off for itself, #pragma noinduction): they
-    # take 330 B of flash off the NLSQ and the LU solve, for 1 B of DSEG and no clocks
-    # (firmware/README.md, "Stray light").
+    # variables are on for ss_nlsq_iterate and ss_lu_solve only (ss411.c turns them off
+    # elsewhere by #pragma): 370 B less flash there, no more clocks; with them in all of
+    # the file sdcdb 4.2 mis-steps the firmware (firmware/README.md, "Stray light").
     set(extra --nogcse)
   endif()
   add_custom_command(

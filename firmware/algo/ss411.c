@@ -6,6 +6,14 @@
 
 #include "peak_model_coeffs.h"
 
+#ifdef __SDCC
+/* Loop induction variables only in ss_nlsq_iterate and ss_lu_solve (the file is built
+   with them: 370 B less flash there, no more clocks); elsewhere as before: sdcdb 4.2
+   mis-steps the firmware when all of the file has them (tests/app/sdcdb_firmware_test.py). */
+#pragma save
+#pragma noinduction
+#endif
+
 #ifdef SS_REAL_DOUBLE
 #define SS_SQRT(x) sqrt(x)
 #define SS_COS(x) cos(x)
@@ -97,10 +105,6 @@ uint16_t ss_background(const SS_XD uint16_t *image)
  * (no library call): the quotient is below 256 for dip_pct in 1..99. */
 static const SS_CODE uint16_t kHundredShl[8] = {12800, 6400, 3200, 1600, 800, 400, 200, 100};
 
-#ifdef __SDCC
-#pragma save
-#pragma noinduction /* the segmentation's timing and overlay as before (the file is built with induction) */
-#endif
 /* The paper's state machine: pixel k is a physical peak when image[k] is above the
  * threshold and is the greatest value since the start of the image or the last dip,
  * a dip being a drop of at least dip_pct % below that greatest value. A peak needs a
@@ -203,9 +207,6 @@ void ss_segment(const SS_XD uint16_t *image, uint16_t bg, uint16_t top, uint8_t 
     }
     out->count = n;
 }
-#ifdef __SDCC
-#pragma restore
-#endif
 
 #ifndef __SDCC
 /* The paper's assignment (host only: the firmware runs ss_assign_stray, which gives the
@@ -274,8 +275,9 @@ uint8_t ss_assign(const SS_XD ss_peaks_t *pk, const SS_XD ss_derived_t *d, real_
  * dimmer line, a shared peak left out: a stray line on top brightens a line, never
  * dims it) is within SS_STRAY_LO..SS_STRAY_HI of E at the set's direction; beyond four
  * peaks a shared peak must also carry two lines (1.25 E). Its score is that line's
- * misfit |l - E| / E plus Phi / 16 (1 px^2 of eq. 5 counts as 6 % of E); up to four
- * peaks a set of four distinct peaks comes first (the paper). The best score is chosen;
+ * misfit |l - E| / E plus Phi / 16 (1 px^2 of eq. 5 counts as 6 % of E); with four
+ * peaks only sets of four distinct ones are candidates (the paper's five cases: a type
+ * 1-4 reading of three of them is no fallback). The best score is chosen;
  * no fix (SS_FAULT_AMBIGUOUS) when another kept set on a peak the chosen one leaves out
  * scores within SS_STRAY_MARGIN of it. Integers throughout (positions in 1/16 px, X / h
  * in Q8, the fall-off from a table, brightness in counts): the target and the host make
@@ -392,8 +394,7 @@ static void ss_stray_peaks(void)
 }
 
 /* Scores the set st.p (its pairs within the tolerance alone): st.t, and st.score 0xFFFF
- * when it is not kept, else Phi / 16 + the misfit in 1/256 of E (types 1-4: + 0x4000, so
- * that a set of four distinct peaks comes first), st.bits. A leaf. */
+ * when it is not kept, else Phi / 16 + the misfit in 1/256 of E, st.bits. A leaf. */
 static void ss_stray_set(void)
 {
     SS_DATA uint16_t v, q, ex, w;
@@ -406,7 +407,9 @@ static void ss_stray_set(void)
     else if (st.p[3] == st.p[1]) t = 4;
     st.t = t;
     st.score = 0xFFFF;
-    if (t == 1 && st.p[3] == st.p[1]) return;  /* both pairs on the same two peaks */
+    /* both pairs on the same two peaks; four peaks are the paper's five cases of four
+       distinct ones (no type 1-4 reading of three of them) */
+    if ((t == 1 && st.p[3] == st.p[1]) || (t && st.n == 4)) return;
     /* per axis: eq. 5 (1/256 px^2) and the direction's u^2 (Q16), inside 75 deg */
     v = q = 0;
     for (k = 0; k < 2; k++) {
@@ -452,9 +455,7 @@ static void ss_stray_set(void)
         }
     }
     if (m > i) return;
-    /* up to four peaks a set of four distinct ones comes first (the paper's cases: types
-       1-4 only for three peaks); among stray peaks all compete */
-    st.score = (v >> 4) + m + (t && st.n <= 4 ? 0x4000 : 0);
+    st.score = (v >> 4) + m;
     st.bits = kPeakBit[st.p[0]] | kPeakBit[st.p[1]] | kPeakBit[st.p[2]] | kPeakBit[st.p[3]];
 }
 
@@ -670,6 +671,9 @@ static SS_IDATA uint8_t it_lo[4], it_w[4], it_line[4], it_nz[SS_MAX_PARAMS];
 /* 1 << k without SDCC's shift loop */
 static const SS_CODE uint8_t kBit[8] = {0x01, 0x02, 0x04, 0x08, 0x10, 0x20, 0x40, 0x80};
 
+#ifdef __SDCC
+#pragma restore
+#endif
 uint8_t ss_nlsq_iterate(const SS_XD uint16_t *image, uint16_t bg, const SS_XD ss_derived_t *d, real_t tol_px, SS_XD ss_fit_t *fit)
 {
     /* the per-pixel locals in direct RAM (the medium model's default is the XRAM page) */
@@ -845,6 +849,9 @@ uint8_t ss_lu_solve(SS_XD real_t (*a)[SS_MAX_PARAMS], SS_XD real_t *b, uint8_t n
     }
     return 1;
 }
+#ifdef __SDCC
+#pragma noinduction
+#endif
 
 /* One pair of lines, the first at *a, the second at *a + s: a line in section 2 (at or
  * above 127.5) lies at its position + seam_px on the array, so the pair's mean *m moves
