@@ -378,7 +378,7 @@ ShapeResult fit_unit_shape(const std::vector<Measurement>& pts, const std::strin
     for (const ss411::AdcRecord* imp : ims) {
         if (!imp) continue;
         const ss411::AdcRecord& im = *imp;
-        const ss411::Result res = ss411::process(im.codes, rp, ss411::Precision::Double);
+        const ss411::Result res = ss411::process(im.codes, rp, ss411::Precision::Double, im.exposure_us);
         if (!res.valid()) continue;
         ++r.images;
         const std::array<double, 4> c{res.m_x - sx / 2, res.m_x + sx / 2, res.m_y - sy / 2, res.m_y + sy / 2};
@@ -426,7 +426,7 @@ std::vector<Measurement> reprocessed(const std::vector<Measurement>& pts, const 
         Measurement& m = out[i];
         m.valid = false;
         if (!ims[i]) continue;
-        const ss411::Result res = ss411::process(ims[i]->codes, rp, ss411::Precision::Double);
+        const ss411::Result res = ss411::process(ims[i]->codes, rp, ss411::Precision::Double, ims[i]->exposure_us);
         m.valid = res.valid();
         if (!m.valid) continue;
         m.estimate = res.s0;
@@ -791,7 +791,7 @@ int campaign(const Tools& t, const CampaignOptions& o) {
             if (!(f.at("status").get<unsigned>() & 1)) continue;
             const auto it = by_fw.find(f.at("frame").get<uint64_t>());
             if (it == by_fw.end()) continue;
-            const ss411::Result res = ss411::process(it->second->codes, rp, ss411::Precision::Double);
+            const ss411::Result res = ss411::process(it->second->codes, rp, ss411::Precision::Double, it->second->exposure_us);
             if (!res.valid()) {
                 ++ref_missing;
                 continue;

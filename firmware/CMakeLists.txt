@@ -36,8 +36,11 @@ foreach(src ${SS411_SOURCES})
   set(extra)
   if(base STREQUAL "ss411")
     # Fewer long-lived temporaries, so fewer spill locations in internal RAM (SDCC
-    # keeps the spills of non-reentrant functions in DSEG, never overlaid).
-    set(extra --nogcse --noinduction)
+    # keeps the spills of non-reentrant functions in DSEG, never overlaid). Induction
+    # variables are on for ss_nlsq_iterate and ss_lu_solve only (ss411.c turns them off
+    # elsewhere by #pragma): 370 B less flash there, no more clocks; with them in all of
+    # the file sdcdb 4.2 mis-steps the firmware (firmware/README.md, "Stray light").
+    set(extra --nogcse)
   endif()
   add_custom_command(
     OUTPUT ${rel}

@@ -1,6 +1,8 @@
 #include "reference.h"
 
 #include <math.h>
+
+#include <algorithm>
 #include <stdint.h>
 
 #include "peak_model_coeffs.h"
@@ -25,7 +27,7 @@ void fill(P& q, const Params& p) {
     q.peak_pct = static_cast<uint8_t>(p.peak_pct);
     q.dip_pct = static_cast<uint8_t>(p.dip_pct);
     q.max_iter = static_cast<uint8_t>(p.max_iter);
-    q.reserved = p.stray_light ? 1 : 0;  // SS_OPT_STRAY
+    q.reserved = p.paper_assignment ? 1 : 0;  // SS_OPT_PAPER
     q.tol_px = static_cast<T>(p.tol_px);
     q.spacing_tol_px = static_cast<T>(p.spacing_tol_px);
     q.h = static_cast<T>(p.sensor.h);
@@ -65,7 +67,9 @@ Result convert(const R& r) {
 
 PeakModel PeakModel::nominal() { return {PEAK_C1, PEAK_C2, PEAK_C4, PEAK_C5, PEAK_UMAX}; }
 
-Result process(const AdcImage& image, const Params& p, Precision precision) {
+Result process(const AdcImage& image, const Params& p, Precision precision, unsigned exposure_us) {
+    const auto sun = static_cast<uint16_t>(p.sun_q8);
+    const auto t = static_cast<uint16_t>(std::min(exposure_us, 65535u));
     if (precision == Precision::Double) {
         ss_double::ss_params_t q;
         ss_double::ss_derived_t d;
@@ -73,7 +77,7 @@ Result process(const AdcImage& image, const Params& p, Precision precision) {
         fill(q, p);
         ss_double::ss_peak_derive(&q.peak);
         ss_double::ss_derive(&q, &d);
-        ss_double::ss_process(image.data(), &q, &d, &r);
+        ss_double::ss_process(image.data(), &q, &d, sun, t, &r);
         return convert(r);
     }
     ss_float::ss_params_t q;
@@ -82,7 +86,7 @@ Result process(const AdcImage& image, const Params& p, Precision precision) {
     fill(q, p);
     ss_float::ss_peak_derive(&q.peak);
     ss_float::ss_derive(&q, &d);
-    ss_float::ss_process(image.data(), &q, &d, &r);
+    ss_float::ss_process(image.data(), &q, &d, sun, t, &r);
     return convert(r);
 }
 
@@ -97,7 +101,8 @@ const char* fault_name(unsigned fault) {
     case 6: return "singular";
     case 7: return "diverged";
     case 8: return "field";
-    case 9: return "ambiguous";
+    case 9: return "check";
+    case 10: return "ambiguous";
     default: return "unknown";
     }
 }
