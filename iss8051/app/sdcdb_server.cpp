@@ -64,12 +64,15 @@ public:
                 std::string line = buf.substr(0, nl);
                 buf.erase(0, nl + 1);
                 if (!line.empty() && line.back() == '\r') line.pop_back();
-                if (std::getenv("ISS8051_SDCDB_LOG")) fmt::print(stderr, ">> {}\n", line);
+                const bool log = std::getenv("ISS8051_SDCDB_LOG") != nullptr;
+                if (log) fmt::print(stderr, ">> {}\n", line);
                 if (line == "quit") {
                     ::close(fd);
                     return exit_status::kRequestedStop;
                 }
-                send(fd, reply(line));
+                std::string r = reply(line);
+                if (log) fmt::print(stderr, "<< {}\n", r);
+                send(fd, std::move(r));
             }
         }
         ::close(fd);
@@ -112,12 +115,16 @@ private:
     }
 
     // Runs one instruction at a time until a breakpoint (after the first instruction), the
-    // cycle limit or a halt.
+    // cycle limit or a halt. Each step is settled (Cpu::settle): a breakpoint is where the
+    // next instruction that runs is, so an interrupt due there is taken first and the
+    // breakpoint is hit once, after its RETI (sdcdb counts calls by its entry and exit
+    // breakpoints: one exit seen twice unbalances its call stack, and it reports main's exit).
     void go() {
         Cpu& c = m_->cpu();
         const Cycles limit = c.now() + Cycles{a_.max_cycles};
         do {
             c.step();
+            c.settle();
         } while (!breaks_.count(c.pc()) && c.now() < limit && c.pending_stop() != StopReason::Halted &&
                  c.pending_stop() != StopReason::ResetLoop);
     }
@@ -127,9 +134,13 @@ private:
         const bool call = op == 0x12 || (op & 0x1F) == 0x11;
         const uint16_t after = static_cast<uint16_t>(c.pc() + (op == 0x12 ? 3 : 2));
         c.step();
+        c.settle();
         if (!call) return;
         const Cycles limit = c.now() + Cycles{a_.max_cycles};
-        while (c.pc() != after && !breaks_.count(c.pc()) && c.now() < limit) c.step();
+        while (c.pc() != after && !breaks_.count(c.pc()) && c.now() < limit) {
+            c.step();
+            c.settle();
+        }
     }
 
     std::string dump_lines(Space s, uint32_t from, uint32_t to, int width) {
@@ -168,7 +179,10 @@ private:
             else if (cmd == "run" || cmd == "go") {
                 if (!w.empty()) c.set_pc(static_cast<uint16_t>(num(w[0])));
                 go();
-            } else if (cmd == "step") c.step();
+            } else if (cmd == "step") {
+                c.step();
+                c.settle();
+            }
             else if (cmd == "next") next();
             else if (cmd == "stop") return "";
             else if (cmd == "where" || cmd == "bt") {  // sdcdb: `! where` (sdcdb's own `where` cannot walk its stack)

@@ -494,6 +494,15 @@ void Cpu::observed_step(Hot& h, const uint8_t* code) {
     sync_in(h);
 }
 
+void Cpu::settle() {
+    sched_.run_due(now_);
+    if (pcon_mode_ == 2 || irq_->holding()) return;
+    const int src = irq_->ready(now_);
+    if (src < 0) return;
+    vector_interrupt(static_cast<unsigned>(src));
+    irq_->hold_once();
+}
+
 void Cpu::step() {
     Limits l;
     l.max_instructions = instructions_ + 1;

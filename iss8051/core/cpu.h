@@ -217,6 +217,12 @@ public:
     StopReason run(const Limits& limits);
     // One instruction (or one interrupt vector followed by nothing): for tests.
     void step();
+    // Settles the instruction boundary the CPU stopped at, as the next instruction's start
+    // would: the events due by now run, and a serviceable interrupt vectors (its first
+    // instruction then runs before the next look, as in run()). A debugger calls it after
+    // each step so that the PC it shows, and its breakpoints, are the next instruction
+    // that really runs: ucsim's order. Cycle counts are those of an uninterrupted run.
+    void settle();
 
     void add_observer(CpuObserver* o);
     // Accesses to (space, addr) reach o->on_access while its read/write flag is set here

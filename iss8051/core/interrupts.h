@@ -54,6 +54,9 @@ public:
     void on_reti();
     // After RETI one more instruction must run before the next vector: true once.
     bool consume_hold() { bool h = hold_; hold_ = false; return h; }
+    bool holding() const { return hold_; }
+    // One instruction must run before the next vector (Cpu::settle, after it vectors).
+    void hold_once() { hold_ = true; }
 
     int in_service_level() const { return depth_ == 0 ? -1 : levels_[depth_ - 1]; }
     unsigned depth() const { return depth_; }

@@ -218,5 +218,63 @@ TEST(Interrupts, F411HasSeventeenVectors8052HasSix) {
     EXPECT_TRUE(g.cpu.read_direct(0xC8) & 0x80);
 }
 
+// Cpu::settle (what a debugger calls after each step): the boundary's due interrupt
+// vectors without an instruction, at the time the uninterrupted run vectors.
+TEST(Interrupts, SettleVectorsTheDueInterruptAtTheSameTimeAsARun) {
+    Bench b;
+    nops(b, 0, 0x200);
+    b.code({SETB, TF0}, 0x0100);
+    b.cpu.code()[0x000B] = RETI;
+    b.cpu.write_direct(sfr::IE, 0x82);
+    for (int i = 0; i < 3; ++i) {
+        b.cpu.step();
+        if (i < 2) {
+            b.cpu.settle();
+            EXPECT_EQ(b.cpu.irq().count(1), 0u) << "not yet recognised after step " << i;
+        }
+    }
+    EXPECT_EQ(b.cpu.pc(), 0x0104);
+    EXPECT_EQ(b.cpu.now().n, 4u);
+    b.cpu.settle();
+    EXPECT_EQ(b.cpu.pc(), 0x000B) << "the next instruction that runs is the ISR's";
+    EXPECT_EQ(b.cpu.now().n, 2u + 7u) << "vectored 7 clocks after the request, as in run()";
+    EXPECT_EQ(b.cpu.irq().count(1), 1u);
+    b.cpu.settle();
+    EXPECT_EQ(b.cpu.pc(), 0x000B) << "a second settle at the same boundary does nothing";
+    EXPECT_EQ(b.cpu.now().n, 9u);
+    b.cpu.step();  // RETI
+    EXPECT_EQ(b.cpu.pc(), 0x0104);
+    EXPECT_EQ(b.cpu.now().n, 2u + 7u + 6u) << "the same clock as MinimumLatencyIsSevenClocks...";
+}
+
+// Stepping with settle and running straight through give the same clocks, vectors and
+// PCs, with a request raised again inside the ISR (the RETI rule: one instruction runs
+// before the next vector, also when settle made the vector).
+TEST(Interrupts, SteppingWithSettleMatchesAPlainRun) {
+    auto program = [](Bench& b) {
+        nops(b, 0, 0x200);
+        b.cpu.code()[0x000B] = SETB;  // the ISR raises TF0 again, twice, then returns
+        b.cpu.code()[0x000C] = TF0;
+        b.cpu.code()[0x000D] = RETI;
+        b.code({SETB, TF0}, 0x0100);
+        b.cpu.write_direct(sfr::IE, 0x82);
+    };
+    Bench a, s;
+    program(a);
+    program(s);
+    for (int i = 0; i < 40; ++i) {
+        s.cpu.step();
+        s.cpu.settle();
+    }
+    Cpu::Limits l;
+    l.max_instructions = s.cpu.instructions();
+    a.cpu.run(l);
+    a.cpu.settle();
+    EXPECT_EQ(a.cpu.now().n, s.cpu.now().n);
+    EXPECT_EQ(a.cpu.pc(), s.cpu.pc());
+    EXPECT_EQ(a.cpu.irq().count(1), s.cpu.irq().count(1));
+    EXPECT_GE(s.cpu.irq().count(1), 5u) << "the ISR re-entered after each RETI and one instruction";
+}
+
 }  // namespace
 }  // namespace iss::test
