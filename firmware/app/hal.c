@@ -107,14 +107,18 @@ void det_flush(void)
    does the previous pixel's bookkeeping while it runs. */
 #define ADC_START(mux) do { ADC0MX = (mux); AD0INT = 0; AD0BUSY = 1; } while (0)
 
-static uint16_t adc_wait(void)
-{
-    uint8_t lo;
-    while (!AD0INT) {
-    }
-    lo = ADC0L;
-    return ((uint16_t)ADC0H << 8) | lo;
-}
+/* The conversion's result once AD0INT says it is done. A macro, not a function: a
+   function whose first instruction is its own wait loop has its entry address hit on
+   every pass, and sdcdb (which counts calls by entry and exit breakpoints) then sees
+   thousands of calls with no return, overflows its call stack and reports main's exit
+   (docs/DEBUGGING.md). Inline it also saves the LCALL and RET per sample. */
+#define ADC_WAIT(v)                            \
+    do {                                       \
+        while (!AD0INT) {                      \
+        }                                      \
+        lo = ADC0L;                            \
+        (v) = ((uint16_t)ADC0H << 8) | lo;     \
+    } while (0)
 
 /* The exposure is started by det_start and read out by det_readout, so that the main loop
    can go round (and kick the watchdog) during a long one. */
@@ -147,7 +151,7 @@ uint16_t det_readout(__xdata uint16_t *image, __pdata uint16_t *bg)
 {
     uint16_t top = 0, v, best = 0xFFFF, s1 = 0, s2 = 0;
     __xdata uint16_t *p2 = image + 128;
-    uint8_t k;
+    uint8_t k, lo;
     while (!TF0) {
     }
     TR0 = 0;
@@ -161,14 +165,14 @@ uint16_t det_readout(__xdata uint16_t *image, __pdata uint16_t *bg)
     k = 0;
     ADC_START(0x0C);         /* AO1 on P1.4: pixel 0 */
     do {
-        v = adc_wait();
+        ADC_WAIT(v);
         ADC_START(0x0D);     /* AO2 on P1.5: pixel 128 + k */
         *image++ = v;
         CRC0IN = v;
         CRC0IN = v >> 8;
         if (v > top) top = v;
         s1 += v;
-        v = adc_wait();
+        ADC_WAIT(v);
         CLK_PULSE();         /* next pixel; the 129th clock ends the readout */
         if (k != 127) ADC_START(0x0C);
         *p2++ = v;
