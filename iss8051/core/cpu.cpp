@@ -74,6 +74,12 @@ void Cpu::update_penalties() {
     movc_penalty_ = cip && flrt_ ? opt_.flrt_movc_penalty : 0;
 }
 
+uint32_t Cpu::make_next_pc(uint16_t pc, uint8_t op) {
+    const uint32_t e = (0x100u | op) << 16 | static_cast<uint16_t>(pc + kOpLength[op]);
+    next_pc_[pc] = e;
+    return e;
+}
+
 void Cpu::load_code(std::span<const uint8_t> bytes, uint32_t base) {
     std::copy(bytes.begin(), bytes.end(), code_.begin() + base);
 }
@@ -519,7 +525,7 @@ void Cpu::execute(Hot& h, const uint8_t* code) {
     }
     inst_pc_ = pc;
     const uint8_t op = code[pc];
-    h.pc = static_cast<uint16_t>(pc + kOpLength[op]);
+    h.pc = next_pc(pc, op);
     h.now += cyc_[op];
     ++h.count;
     const uint16_t next = h.pc;

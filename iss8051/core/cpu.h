@@ -324,6 +324,17 @@ private:
     template <bool O> uint8_t rd_iram(uint8_t addr) { note_iram<O>(false, addr); return iram_[addr]; }
     template <bool O> void wr_iram(uint8_t addr, uint8_t v) { note_iram<O>(true, addr); iram_[addr] = v; }
     uint8_t fetch8(uint16_t at) const { return code_[at]; }
+    // The address after the instruction at pc (opcode op, the byte code_[pc] just read),
+    // from the predecoded table: one load on the run loop's critical path (pc -> next pc)
+    // instead of two (the opcode, then its length). An entry holds the opcode it was
+    // made for and is remade when the code byte differs (code changes through flash
+    // writes, load_code and code(): no invalidation to forget); 0 is no entry.
+    [[gnu::always_inline]] uint16_t next_pc(uint16_t pc, uint8_t op) {
+        uint32_t e = next_pc_[pc];
+        if ((e >> 16) != (0x100u | op)) [[unlikely]] e = make_next_pc(pc, op);
+        return static_cast<uint16_t>(e);
+    }
+    uint32_t make_next_pc(uint16_t pc, uint8_t op);
     uint8_t rn_addr(unsigned n) const { return static_cast<uint8_t>((regs()[0x50] & 0x18) + n); }
     // The SFR fast path: plain registers inline, the owning device (or the unclaimed
     // record, or a watched register's callback) out of line with the hot state synced.
@@ -384,6 +395,7 @@ private:
     Cycles now_{0};
     std::unique_ptr<InterruptController> irq_;
     std::vector<uint8_t> code_;
+    std::vector<uint32_t> next_pc_ = std::vector<uint32_t>(0x10000, 0);  // see next_pc()
     std::array<uint8_t, 256> iram_{};
     std::vector<uint8_t> xram_;
     std::vector<uint8_t> xram_watch_;  // access observers' read/write bits per XRAM byte
