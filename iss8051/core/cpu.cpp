@@ -76,7 +76,7 @@ void Cpu::update_penalties() {
 
 uint32_t Cpu::make_next_pc(uint16_t pc, uint8_t op) {
     const uint32_t e = (0x100u | op) << 16 | static_cast<uint16_t>(pc + kOpLength[op]);
-    next_pc_[pc] = e;
+    if (pc <= fetch_fast_limit_) next_pc_[pc] = e;
     return e;
 }
 
@@ -437,39 +437,40 @@ StopReason Cpu::run(const Limits& limits) {
 
 template <bool Observed>
 StopReason Cpu::loop(const Limits& limits) {
+    // A run to a cycle limit or a stop request (the runner's): the cycle limit is a
+    // scheduler event, so one comparison per instruction covers everything. Each form is
+    // its own function with one loop: with both loops (and two copies of the switch) in
+    // one function GCC kept the time on the stack.
+    if (limits.max_instructions == UINT64_MAX && stop_at_ < 0) return checked_loop<Observed, false>(limits);
+    return checked_loop<Observed, true>(limits);
+}
+
+template <bool Observed, bool Checked>
+StopReason Cpu::checked_loop(const Limits& limits) {
     // The hot state lives in locals (see Hot); the one event check per instruction is
     // against the scheduler's next deadline, which also holds the interrupt controller's
-    // next serviceable request, the cycle limit and every stop request (poke).
+    // next serviceable request, the cycle limit and every stop request (poke). Checked:
+    // the instruction limit and the stop address too.
     Hot h = hot();
     const uint8_t* const code = code_.data();
-    auto serve = [&]() {
-        sync_out(h);
-        const bool stop = service(limits);
-        sync_in(h);
-        return stop;
-    };
-    if (limits.max_instructions == UINT64_MAX && stop_at_ < 0) {
-        // A run to a cycle limit or a stop request (the runner's): the cycle limit is a
-        // scheduler event, so one comparison per instruction covers everything.
-        for (;;) {
-            if (h.now >= sched_.next().n) [[unlikely]] {
-                if (serve()) return stop_;
-            }
-            if constexpr (Observed) observed_step<true>(h, code);
-            else execute<false>(h, code);
-        }
-    }
     for (;;) {
-        if (h.count >= limits.max_instructions) [[unlikely]] {
-            sync_out(h);
-            return stop_ = StopReason::MaxInstructions;
+        if constexpr (Checked) {
+            if (h.count >= limits.max_instructions) [[unlikely]] {
+                sync_out(h);
+                return stop_ = StopReason::MaxInstructions;
+            }
         }
         if (h.now >= sched_.next().n) [[unlikely]] {
-            if (serve()) return stop_;
-        }
-        if (static_cast<int32_t>(h.pc) == stop_at_) [[unlikely]] {
             sync_out(h);
-            return stop_ = StopReason::StopAddress;
+            const bool stop = service(limits);
+            sync_in(h);
+            if (stop) return stop_;
+        }
+        if constexpr (Checked) {
+            if (static_cast<int32_t>(h.pc) == stop_at_) [[unlikely]] {
+                sync_out(h);
+                return stop_ = StopReason::StopAddress;
+            }
         }
         if constexpr (Observed) observed_step<true>(h, code);
         else execute<false>(h, code);
@@ -514,18 +515,19 @@ void Cpu::step() {
 template <bool O>
 void Cpu::execute(Hot& h, const uint8_t* code) {
     const uint16_t pc = h.pc;
-    if (pc > fetch_fast_limit_) [[unlikely]] {
-        // Near the end of flash: an instruction any byte of which lies above the last
-        // flash byte is a Flash Error reset (RSTSRC.FERROR).
-        if (pc + kOpLength[code[pc]] - 1u > flash_last_) {
-            inst_pc_ = pc;
+    const uint8_t op = code[pc];
+    inst_pc_ = pc;
+    uint32_t e = h.pre[pc];
+    if (!pre_hit(e, op)) [[unlikely]] {
+        // Near the end of flash (no table entry there): an instruction any byte of which
+        // lies above the last flash byte is a Flash Error reset (RSTSRC.FERROR).
+        if (pc > fetch_fast_limit_ && pc + kOpLength[op] - 1u > flash_last_) {
             outline(h, [&] { flash_error(pc > flash_last_ ? pc : flash_last_ + 1); });
             return;
         }
+        e = make_next_pc(pc, op);
     }
-    inst_pc_ = pc;
-    const uint8_t op = code[pc];
-    h.pc = next_pc(pc, op);
+    h.pc = static_cast<uint16_t>(e);
     h.now += cyc_[op];
     ++h.count;
     const uint16_t next = h.pc;

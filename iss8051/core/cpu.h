@@ -274,14 +274,16 @@ private:
     // be reloaded after every byte store. The members are written back (sync_out) before
     // every out-of-line call that may look at them (devices, observers, the scheduler) and
     // read again (sync_in) after it, which may have changed them (reset, stall).
+    // pre: the predecoded table (see pre_hit).
     struct Hot {
         uint16_t pc;
         uint64_t now;
         uint64_t count;
+        uint32_t* pre;
     };
-    Hot hot() const { return {pc_, now_.n, instructions_}; }
+    Hot hot() { return {pc_, now_.n, instructions_, next_pc_.data()}; }
     void sync_out(const Hot& h) { pc_ = h.pc; now_.n = h.now; instructions_ = h.count; }
-    void sync_in(Hot& h) const { h = hot(); }
+    void sync_in(Hot& h) { h = hot(); }
     template <class F> [[gnu::always_inline]] decltype(auto) outline(Hot& h, F&& f) {
         sync_out(h);
         if constexpr (std::is_void_v<decltype(f())>) {
@@ -299,6 +301,7 @@ private:
     const uint8_t* regs() const { return bus_.storage(); }
 
     template <bool Observed> StopReason loop(const Limits& limits);
+    template <bool Observed, bool Checked> [[gnu::noinline]] StopReason checked_loop(const Limits& limits);
     template <bool Observed> [[gnu::always_inline]] inline void execute(Hot& h, const uint8_t* code);
     template <bool Observed> [[gnu::always_inline]] inline void observed_step(Hot& h, const uint8_t* code);
     bool service(const Limits& limits);
@@ -324,16 +327,13 @@ private:
     template <bool O> uint8_t rd_iram(uint8_t addr) { note_iram<O>(false, addr); return iram_[addr]; }
     template <bool O> void wr_iram(uint8_t addr, uint8_t v) { note_iram<O>(true, addr); iram_[addr] = v; }
     uint8_t fetch8(uint16_t at) const { return code_[at]; }
-    // The address after the instruction at pc (opcode op, the byte code_[pc] just read),
-    // from the predecoded table: one load on the run loop's critical path (pc -> next pc)
-    // instead of two (the opcode, then its length). An entry holds the opcode it was
-    // made for and is remade when the code byte differs (code changes through flash
-    // writes, load_code and code(): no invalidation to forget); 0 is no entry.
-    [[gnu::always_inline]] uint16_t next_pc(uint16_t pc, uint8_t op) {
-        uint32_t e = next_pc_[pc];
-        if ((e >> 16) != (0x100u | op)) [[unlikely]] e = make_next_pc(pc, op);
-        return static_cast<uint16_t>(e);
-    }
+    // The predecoded table: for each code address the address after its instruction,
+    // (0x100 | opcode) << 16 | next PC. One load on the run loop's critical path (pc ->
+    // next pc) instead of two (the opcode, then its length). An entry holds the opcode it
+    // was made for and is remade when the fetched byte differs (code changes through flash
+    // writes, load_code and code(): no invalidation to forget); 0 is no entry. Addresses
+    // above fetch_fast_limit_ never get one: their fetch checks the end of flash.
+    static constexpr bool pre_hit(uint32_t e, uint8_t op) { return (e >> 16) == (0x100u | op); }
     uint32_t make_next_pc(uint16_t pc, uint8_t op);
     uint8_t rn_addr(unsigned n) const { return static_cast<uint8_t>((regs()[0x50] & 0x18) + n); }
     // The SFR fast path: plain registers inline, the owning device (or the unclaimed
