@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <new>
 #include <stdexcept>
 
 namespace iss {
@@ -39,6 +40,7 @@ Cpu::Cpu(const DeviceConfig& dev, CpuOptions opt)
     : dev_(dev), opt_(opt), code_(0x10000, 0xFF), xram_(dev.xram_size, 0), xram_watch_(dev.xram_size, 0),
       xram_mask_(static_cast<uint16_t>(dev.xram_size - 1)), flash_last_(dev.flash_last),
       fetch_fast_limit_(static_cast<uint16_t>(dev.flash_last >= 0xFFFF ? 0xFFFF : dev.flash_last - 2)) {
+    if (!next_pc_) throw std::bad_alloc();
     // The core implements ACC, B, SP, DPTR as plain storage and PSW, PCON (and on the F41x
     // EMI0CN, RSTSRC, FLSCL) with behaviour. Every other SFR stays unclaimed until a
     // peripheral registers for it: such accesses still store the value but are counted

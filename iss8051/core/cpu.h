@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <cstdlib>
 #include <functional>
 #include <memory>
 #include <span>
@@ -281,7 +282,7 @@ private:
         uint64_t count;
         uint32_t* pre;
     };
-    Hot hot() { return {pc_, now_.n, instructions_, next_pc_.data()}; }
+    Hot hot() { return {pc_, now_.n, instructions_, next_pc_.get()}; }
     void sync_out(const Hot& h) { pc_ = h.pc; now_.n = h.now; instructions_ = h.count; }
     void sync_in(Hot& h) { h = hot(); }
     template <class F> [[gnu::always_inline]] decltype(auto) outline(Hot& h, F&& f) {
@@ -395,7 +396,12 @@ private:
     Cycles now_{0};
     std::unique_ptr<InterruptController> irq_;
     std::vector<uint8_t> code_;
-    std::vector<uint32_t> next_pc_ = std::vector<uint32_t>(0x10000, 0);  // see next_pc()
+    // See pre_hit. From calloc: the kernel's zero pages, faulted in only where code runs
+    // (a 256 KiB memset per Cpu cost a short run 0.9 ms of start-up).
+    struct FreeDeleter {
+        void operator()(uint32_t* p) const { std::free(p); }
+    };
+    std::unique_ptr<uint32_t[], FreeDeleter> next_pc_{static_cast<uint32_t*>(std::calloc(0x10000, sizeof(uint32_t)))};
     std::array<uint8_t, 256> iram_{};
     std::vector<uint8_t> xram_;
     std::vector<uint8_t> xram_watch_;  // access observers' read/write bits per XRAM byte
