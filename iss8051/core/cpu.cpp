@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <new>
 #include <stdexcept>
 
 namespace iss {
@@ -39,6 +40,7 @@ Cpu::Cpu(const DeviceConfig& dev, CpuOptions opt)
     : dev_(dev), opt_(opt), code_(0x10000, 0xFF), xram_(dev.xram_size, 0), xram_watch_(dev.xram_size, 0),
       xram_mask_(static_cast<uint16_t>(dev.xram_size - 1)), flash_last_(dev.flash_last),
       fetch_fast_limit_(static_cast<uint16_t>(dev.flash_last >= 0xFFFF ? 0xFFFF : dev.flash_last - 2)) {
+    if (!next_pc_) throw std::bad_alloc();
     // The core implements ACC, B, SP, DPTR as plain storage and PSW, PCON (and on the F41x
     // EMI0CN, RSTSRC, FLSCL) with behaviour. Every other SFR stays unclaimed until a
     // peripheral registers for it: such accesses still store the value but are counted
@@ -72,6 +74,12 @@ void Cpu::update_penalties() {
     const bool cip = opt_.timing == TimingMode::Cip51;
     flow_penalty_ = cip && flrt_ ? opt_.flrt_flow_penalty : 0;
     movc_penalty_ = cip && flrt_ ? opt_.flrt_movc_penalty : 0;
+}
+
+uint32_t Cpu::make_next_pc(uint16_t pc, uint8_t op) {
+    const uint32_t e = (0x100u | op) << 16 | static_cast<uint16_t>(pc + kOpLength[op]);
+    if (pc <= fetch_fast_limit_) next_pc_[pc] = e;
+    return e;
 }
 
 void Cpu::load_code(std::span<const uint8_t> bytes, uint32_t base) {
@@ -431,39 +439,40 @@ StopReason Cpu::run(const Limits& limits) {
 
 template <bool Observed>
 StopReason Cpu::loop(const Limits& limits) {
+    // A run to a cycle limit or a stop request (the runner's): the cycle limit is a
+    // scheduler event, so one comparison per instruction covers everything. Each form is
+    // its own function with one loop: with both loops (and two copies of the switch) in
+    // one function GCC kept the time on the stack.
+    if (limits.max_instructions == UINT64_MAX && stop_at_ < 0) return checked_loop<Observed, false>(limits);
+    return checked_loop<Observed, true>(limits);
+}
+
+template <bool Observed, bool Checked>
+StopReason Cpu::checked_loop(const Limits& limits) {
     // The hot state lives in locals (see Hot); the one event check per instruction is
     // against the scheduler's next deadline, which also holds the interrupt controller's
-    // next serviceable request, the cycle limit and every stop request (poke).
+    // next serviceable request, the cycle limit and every stop request (poke). Checked:
+    // the instruction limit and the stop address too.
     Hot h = hot();
     const uint8_t* const code = code_.data();
-    auto serve = [&]() {
-        sync_out(h);
-        const bool stop = service(limits);
-        sync_in(h);
-        return stop;
-    };
-    if (limits.max_instructions == UINT64_MAX && stop_at_ < 0) {
-        // A run to a cycle limit or a stop request (the runner's): the cycle limit is a
-        // scheduler event, so one comparison per instruction covers everything.
-        for (;;) {
-            if (h.now >= sched_.next().n) [[unlikely]] {
-                if (serve()) return stop_;
-            }
-            if constexpr (Observed) observed_step<true>(h, code);
-            else execute<false>(h, code);
-        }
-    }
     for (;;) {
-        if (h.count >= limits.max_instructions) [[unlikely]] {
-            sync_out(h);
-            return stop_ = StopReason::MaxInstructions;
+        if constexpr (Checked) {
+            if (h.count >= limits.max_instructions) [[unlikely]] {
+                sync_out(h);
+                return stop_ = StopReason::MaxInstructions;
+            }
         }
         if (h.now >= sched_.next().n) [[unlikely]] {
-            if (serve()) return stop_;
-        }
-        if (static_cast<int32_t>(h.pc) == stop_at_) [[unlikely]] {
             sync_out(h);
-            return stop_ = StopReason::StopAddress;
+            const bool stop = service(limits);
+            sync_in(h);
+            if (stop) return stop_;
+        }
+        if constexpr (Checked) {
+            if (static_cast<int32_t>(h.pc) == stop_at_) [[unlikely]] {
+                sync_out(h);
+                return stop_ = StopReason::StopAddress;
+            }
         }
         if constexpr (Observed) observed_step<true>(h, code);
         else execute<false>(h, code);
@@ -517,18 +526,19 @@ void Cpu::step() {
 template <bool O>
 void Cpu::execute(Hot& h, const uint8_t* code) {
     const uint16_t pc = h.pc;
-    if (pc > fetch_fast_limit_) [[unlikely]] {
-        // Near the end of flash: an instruction any byte of which lies above the last
-        // flash byte is a Flash Error reset (RSTSRC.FERROR).
-        if (pc + kOpLength[code[pc]] - 1u > flash_last_) {
-            inst_pc_ = pc;
+    const uint8_t op = code[pc];
+    inst_pc_ = pc;
+    uint32_t e = h.pre[pc];
+    if (!pre_hit(e, op)) [[unlikely]] {
+        // Near the end of flash (no table entry there): an instruction any byte of which
+        // lies above the last flash byte is a Flash Error reset (RSTSRC.FERROR).
+        if (pc > fetch_fast_limit_ && pc + kOpLength[op] - 1u > flash_last_) {
             outline(h, [&] { flash_error(pc > flash_last_ ? pc : flash_last_ + 1); });
             return;
         }
+        e = make_next_pc(pc, op);
     }
-    inst_pc_ = pc;
-    const uint8_t op = code[pc];
-    h.pc = static_cast<uint16_t>(pc + kOpLength[op]);
+    h.pc = static_cast<uint16_t>(e);
     h.now += cyc_[op];
     ++h.count;
     const uint16_t next = h.pc;

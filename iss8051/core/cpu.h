@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <cstdlib>
 #include <functional>
 #include <memory>
 #include <span>
@@ -280,14 +281,16 @@ private:
     // be reloaded after every byte store. The members are written back (sync_out) before
     // every out-of-line call that may look at them (devices, observers, the scheduler) and
     // read again (sync_in) after it, which may have changed them (reset, stall).
+    // pre: the predecoded table (see pre_hit).
     struct Hot {
         uint16_t pc;
         uint64_t now;
         uint64_t count;
+        uint32_t* pre;
     };
-    Hot hot() const { return {pc_, now_.n, instructions_}; }
+    Hot hot() { return {pc_, now_.n, instructions_, next_pc_.get()}; }
     void sync_out(const Hot& h) { pc_ = h.pc; now_.n = h.now; instructions_ = h.count; }
-    void sync_in(Hot& h) const { h = hot(); }
+    void sync_in(Hot& h) { h = hot(); }
     template <class F> [[gnu::always_inline]] decltype(auto) outline(Hot& h, F&& f) {
         sync_out(h);
         if constexpr (std::is_void_v<decltype(f())>) {
@@ -305,6 +308,7 @@ private:
     const uint8_t* regs() const { return bus_.storage(); }
 
     template <bool Observed> StopReason loop(const Limits& limits);
+    template <bool Observed, bool Checked> [[gnu::noinline]] StopReason checked_loop(const Limits& limits);
     template <bool Observed> [[gnu::always_inline]] inline void execute(Hot& h, const uint8_t* code);
     template <bool Observed> [[gnu::always_inline]] inline void observed_step(Hot& h, const uint8_t* code);
     bool service(const Limits& limits);
@@ -330,6 +334,14 @@ private:
     template <bool O> uint8_t rd_iram(uint8_t addr) { note_iram<O>(false, addr); return iram_[addr]; }
     template <bool O> void wr_iram(uint8_t addr, uint8_t v) { note_iram<O>(true, addr); iram_[addr] = v; }
     uint8_t fetch8(uint16_t at) const { return code_[at]; }
+    // The predecoded table: for each code address the address after its instruction,
+    // (0x100 | opcode) << 16 | next PC. One load on the run loop's critical path (pc ->
+    // next pc) instead of two (the opcode, then its length). An entry holds the opcode it
+    // was made for and is remade when the fetched byte differs (code changes through flash
+    // writes, load_code and code(): no invalidation to forget); 0 is no entry. Addresses
+    // above fetch_fast_limit_ never get one: their fetch checks the end of flash.
+    static constexpr bool pre_hit(uint32_t e, uint8_t op) { return (e >> 16) == (0x100u | op); }
+    uint32_t make_next_pc(uint16_t pc, uint8_t op);
     uint8_t rn_addr(unsigned n) const { return static_cast<uint8_t>((regs()[0x50] & 0x18) + n); }
     // The SFR fast path: plain registers inline, the owning device (or the unclaimed
     // record, or a watched register's callback) out of line with the hot state synced.
@@ -390,6 +402,12 @@ private:
     Cycles now_{0};
     std::unique_ptr<InterruptController> irq_;
     std::vector<uint8_t> code_;
+    // See pre_hit. From calloc: the kernel's zero pages, faulted in only where code runs
+    // (a 256 KiB memset per Cpu cost a short run 0.9 ms of start-up).
+    struct FreeDeleter {
+        void operator()(uint32_t* p) const { std::free(p); }
+    };
+    std::unique_ptr<uint32_t[], FreeDeleter> next_pc_{static_cast<uint32_t*>(std::calloc(0x10000, sizeof(uint32_t)))};
     std::array<uint8_t, 256> iram_{};
     std::vector<uint8_t> xram_;
     std::vector<uint8_t> xram_watch_;  // access observers' read/write bits per XRAM byte
