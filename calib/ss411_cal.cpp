@@ -276,12 +276,13 @@ struct Uploaded {
 // APP_COMMAND SENSOR with the fitted constants, SAVE_CONFIG, then the read-back; the
 // flash at the stop is the new image (its configuration page holds the constants).
 Uploaded upload(const Tools& t, const std::string& image, const SensorParams& s, const PeakShape& peak,
-                const std::string& work, const std::string& out_image) {
+                const std::string& work, const std::string& out_image, unsigned sun_q8 = 0) {
     const std::string script = work + "/upload.nsp", report = work + "/upload-report.json";
     spit(script, fmt::format("# ss411_cal upload: the fitted sensor constants and peak model, saved to flash\n"
                              "at 100ms {}\nat 120ms {}\nat 150ms APP_COMMAND id=4 timeout=200ms\nat 400ms APP_TELEMETRY id=3\n"
-                             "at 410ms APP_TELEMETRY id=4\n",
-                             sensor_command(s), peak_command(peak)));
+                             "at 410ms APP_TELEMETRY id=4\n{}",
+                             sensor_command(s), peak_command(peak),
+                             sun_q8 ? fmt::format("at 130ms APP_COMMAND id=10 sun_q8={}\n", sun_q8) : std::string()));
     const auto cycles = static_cast<uint64_t>(kSysclkHz * 0.5);
     run(fmt::format("{} run {} --board --quiet --nsp-script {} --max-cycles {} --report {} --flash-out {}", q(t.iss), q(image),
                     q(script), cycles, q(report), q(out_image)),
@@ -306,8 +307,9 @@ Uploaded upload(const Tools& t, const std::string& image, const SensorParams& s,
                 u.peak_readback = p["fields"];
             }
         }
-    u.acked = acks == 3 && have && !u.peak_readback.is_null();
-    if (!u.acked) throw std::runtime_error(fmt::format("upload: {} of 3 commands acknowledged (report {})", acks, report));
+    const int sent = sun_q8 ? 4 : 3;
+    u.acked = acks == sent && have && !u.peak_readback.is_null();
+    if (!u.acked) throw std::runtime_error(fmt::format("upload: {} of {} commands acknowledged (report {})", acks, sent, report));
     return u;
 }
 
@@ -364,11 +366,60 @@ iss::peakfit::PeakModel to_fit_model(const PeakShape& p) {
     return m;
 }
 
-ShapeResult fit_unit_shape(const std::vector<Measurement>& pts, const std::string& images_path, const SensorParams& constants,
-                           const PeakShape& start) {
+// ---------------------------------------------------------------- the sun's line brightness
+
+// The unit's sun_q8 (the stray-light rule's K, docs/ICD.md) from its calibration images:
+// the firmware keeps a set of lines only when its dimmer line lies within a window around
+// K x exposure x fall-off, so each image (one sun, no stray light) is accepted for an
+// interval of K. The off-line reference (the same algorithm) finds it: a scan in 5 % steps
+// for one accepted K, then bisection of both ends to 0.2 %. The unit's K is the median of
+// the intervals' geometric centres, which puts its sun lines where the nominal unit's
+// are in the window. 0 when no image is accepted for any K.
+unsigned estimate_sun_q8(const std::vector<Measurement>& pts, const std::string& images_path, const SensorParams& constants,
+                         const PeakShape& peak, size_t max_images = 120) {
     const auto records = ss411::read_adc_images(images_path);
     const auto ims = image_per_point(pts, records);
     ss411::Params rp;
+    rp.sensor = constants;
+    rp.peak = peak;
+    auto ok = [&](const ss411::AdcRecord& im, double k) {
+        rp.sun_q8 = static_cast<unsigned>(std::lround(std::clamp(k, 1.0, 65535.0)));
+        return ss411::process(im.codes, rp, ss411::Precision::Double, im.exposure_us).valid();
+    };
+    std::vector<double> centres;
+    for (const ss411::AdcRecord* im : ims) {
+        if (!im || im->exposure_us == 0) continue;
+        if (centres.size() == max_images) break;
+        double hit = 0;
+        for (double k = 200; k < 65535; k *= 1.05)
+            if (ok(*im, k)) {
+                hit = k;
+                break;
+            }
+        if (hit == 0) continue;
+        double lo_out = hit / 1.05, lo_in = hit, hi_in = hit, hi_out = hit * 1.5;
+        while (ok(*im, hi_out) && hi_out < 65535) hi_out *= 1.5;
+        while (lo_in / lo_out > 1.002) {
+            const double m = std::sqrt(lo_in * lo_out);
+            (ok(*im, m) ? lo_in : lo_out) = m;
+        }
+        while (hi_out / hi_in > 1.002) {
+            const double m = std::sqrt(hi_in * hi_out);
+            (ok(*im, m) ? hi_in : hi_out) = m;
+        }
+        centres.push_back(std::sqrt(lo_in * hi_in));
+    }
+    if (centres.empty()) return 0;
+    std::nth_element(centres.begin(), centres.begin() + centres.size() / 2, centres.end());
+    return static_cast<unsigned>(std::lround(centres[centres.size() / 2]));
+}
+
+ShapeResult fit_unit_shape(const std::vector<Measurement>& pts, const std::string& images_path, const SensorParams& constants,
+                           const PeakShape& start, unsigned sun_q8) {
+    const auto records = ss411::read_adc_images(images_path);
+    const auto ims = image_per_point(pts, records);
+    ss411::Params rp;
+    rp.sun_q8 = sun_q8;
     rp.sensor = constants;
     rp.peak = start;
     const double sx = 2 * constants.d_x / (constants.pitch * std::cos(constants.psi));
@@ -415,8 +466,9 @@ ShapeResult fit_unit_shape(const std::vector<Measurement>& pts, const std::strin
 // pair positions instead (m_x, m_y as the NLSQ found them when constants has no seam
 // correction, as in the calibration run), valid where the reference has a fix.
 std::vector<Measurement> reprocessed(const std::vector<Measurement>& pts, const std::string& images_path,
-                                     const SensorParams& constants, const PeakShape& peak) {
+                                     const SensorParams& constants, const PeakShape& peak, unsigned sun_q8) {
     ss411::Params rp;
+    rp.sun_q8 = sun_q8;
     rp.sensor = constants;
     rp.peak = peak;
     const auto records = ss411::read_adc_images(images_path);
@@ -707,12 +759,17 @@ int campaign(const Tools& t, const CampaignOptions& o) {
     PeakShape peak = cal.peak;
     std::vector<Measurement> calp = cal.points;
     std::optional<FitResult> fr_nom_off;  // the nominal shape off-line (the reference on the images)
+    // The sun's line brightness (K) before anything that runs the reference on the images.
+    const unsigned sun_q8 = estimate_sun_q8(cal.points, cal_images, cal.constants, cal.peak);
+    const unsigned sun_used = sun_q8 ? sun_q8 : ss411::Params{}.sun_q8;
+    fmt::print("sun line brightness (sun_q8, APP_COMMAND SUN_LINE): {} from the calibration images (nominal {})\n", sun_q8,
+               ss411::Params{}.sun_q8);
     if (o.fit_shape) {
-        shape = fit_unit_shape(cal.points, cal_images, cal.constants, cal.peak);
+        shape = fit_unit_shape(cal.points, cal_images, cal.constants, cal.peak, sun_used);
         peak = as_float(shape->model);
-        calp = reprocessed(cal.points, cal_images, cal.constants, peak);
+        calp = reprocessed(cal.points, cal_images, cal.constants, peak, sun_used);
         try {
-            fr_nom_off = iss::cal::fit(reprocessed(cal.points, cal_images, cal.constants, cal.peak), axes, mode, start, o.fit_seam);
+            fr_nom_off = iss::cal::fit(reprocessed(cal.points, cal_images, cal.constants, cal.peak, sun_used), axes, mode, start, o.fit_seam);
         } catch (const std::exception&) {
         }
     }
@@ -745,7 +802,7 @@ int campaign(const Tools& t, const CampaignOptions& o) {
 
     // 3. Upload, save, restart.
     const SensorParams uploaded = as_float(fr.params.sensor);
-    const Uploaded up = upload(t, t.image, fr.params.sensor, peak, w, w + "/ss411_cal.ihx");
+    const Uploaded up = upload(t, t.image, fr.params.sensor, peak, w, w + "/ss411_cal.ihx", sun_q8);
     const bool readback_ok = peak_fields_match(up.peak_readback, peak) && up.readback.h == uploaded.h && up.readback.rho_x == uploaded.rho_x &&
                              up.readback.rho_y == uploaded.rho_y && up.readback.psi == uploaded.psi &&
                              up.readback.phi == uploaded.phi && up.readback.seam_shift_px == uploaded.seam_shift_px;
@@ -778,6 +835,7 @@ int campaign(const Tools& t, const CampaignOptions& o) {
     ss411::Params rp;
     rp.sensor = uploaded;
     rp.peak = peak;
+    rp.sun_q8 = sun_used;
     const auto images = ss411::read_adc_images(dump);
     std::map<uint64_t, const ss411::AdcRecord*> by_fw;
     for (const auto& im : images) by_fw[im.index] = &im;
@@ -809,7 +867,7 @@ int campaign(const Tools& t, const CampaignOptions& o) {
     // unit would do without its line shape), against the rig fitted on it.
     std::optional<iss::optics::ErrorStats> val_nom_off;
     if (fr_nom_off) {
-        const auto vn = reprocessed(val.points, dump, as_float(fr_nom_off->params.sensor), cal.peak);
+        const auto vn = reprocessed(val.points, dump, as_float(fr_nom_off->params.sensor), cal.peak, sun_used);
         const auto err = iss::cal::errors_against(vn, axes, val_rig ? std::optional(fr_nom_off->params.lab) : std::nullopt);
         std::vector<Vec3> tr(vn.size());
         for (size_t i = 0; i < vn.size(); ++i)
@@ -908,6 +966,7 @@ int campaign(const Tools& t, const CampaignOptions& o) {
     if (truth) out["truth"] = params_json(*truth, nullptr);
     {
         const PeakItem pi = peak_item(peak);
+        out["sun_q8"] = sun_q8;
         out["peak_model"] = {{"fitted", shape.has_value()}, {"c1", pi.c1}, {"c2", pi.c2}, {"c4", pi.c4}, {"c5", pi.c5},
                              {"umax", pi.umax}, {"k", pi.k}, {"e", pi.e}, {"f", pi.f}, {"umax2", pi.umax2}};
         if (shape)
@@ -1072,7 +1131,9 @@ int main(int argc, char** argv) {
             // a campaign's JSON carries the unit's peak model; a plain fit's does not
             PeakShape pk = PeakShape::nominal();
             if (fj.contains("peak_model")) pk = peak_from_fields(fj["peak_model"]);
-            const Uploaded u = upload(tools, tools.image, p.sensor, pk, work, out);
+            // ... and the unit's sun line brightness (0: none measured, the firmware's stays)
+            const unsigned sun = fj.value("sun_q8", 0u);
+            const Uploaded u = upload(tools, tools.image, p.sensor, pk, work, out, sun);
             fmt::print("uploaded and saved: {}\nread back: {}\n", u.image, u.readback.to_string());
         } else if (*camp) {
             return campaign(tools, co);

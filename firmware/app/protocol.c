@@ -231,6 +231,12 @@ static void cmd_app_command(__xdata uint8_t *d, uint8_t n)
         if (v < EXPOSURE_MIN_US || v > EXPOSURE_MAX_US || get_u16(d + 3) > 3600) goto bad_value;
         memcpy(&cfg.exposure_max_us, d + 1, 6);  /* exposure_max_us, target_counts, min_counts */
         break;
+    case 10: /* SUN_LINE sun_q8 u16 (the stray-light rule's K, config.h): not 0 */
+        if (n != 3) goto bad_length;
+        v = get_u16(d + 1);
+        if (v == 0) goto bad_value;
+        cfg.sun_q8 = v;
+        break;
     default:
         goto bad_value;
     }

@@ -434,6 +434,7 @@ const CommandTable& ss411_commands() {
                  "EXPOSURE_LIMITS",
                  {{"exposure_max_us", T::U16, 1.0, "us"}, {"target_counts", T::U16}, {"min_counts", T::U16}}},
                 {0x09, "PEAK_MODEL", peak_model},
+                {0x0A, "SUN_LINE", {{"sun_q8", T::U16}}},
             },
     };
     return table;
