@@ -112,7 +112,11 @@ SensorParams as_float(SensorParams p) {
     return p;
 }
 
-std::string sensor_command(const SensorParams& p) {
+// The constants as the firmware's floats, each printed so that it reads back as that float
+// (9 digits of the double itself may round to the neighbouring float: the read-back check
+// then failed on about one campaign in several).
+std::string sensor_command(const SensorParams& d) {
+    const SensorParams p = as_float(d);
     return fmt::format("APP_COMMAND id=6 h={:.9g} rho_x={:.9g} rho_y={:.9g} psi={:.9g} phi={:.9g} n_glass={:.9g} "
                        "pitch={:.9g} d_x={:.9g} d_y={:.9g} seam_px={:.9g}",
                        p.h, p.rho_x, p.rho_y, p.psi, p.phi, p.n_glass, p.pitch, p.d_x, p.d_y, p.seam_shift_px);
