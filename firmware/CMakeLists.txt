@@ -64,24 +64,19 @@ add_custom_command(
   COMMENT "SDCC: app/main.c (no idle)"
   VERBATIM)
 # main.rel first: SDCC takes the first object's name for the image and wants main there.
-set(FSMUL_ASM_REL ${SS411_OBJ_DIR}/fsmul_asm.rel)
-add_custom_command(
-  OUTPUT ${FSMUL_ASM_REL}
-  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/asm/fsmul.asm ${SS411_OBJ_DIR}/fsmul_asm.asm
-  COMMAND ${SDAS8051} -plosgff ${SS411_OBJ_DIR}/fsmul_asm.rel ${SS411_OBJ_DIR}/fsmul_asm.asm
-  DEPENDS ${PROJECT_SOURCE_DIR}/asm/fsmul.asm
-  WORKING_DIRECTORY ${SS411_OBJ_DIR}
-  COMMENT "sdas8051: asm/fsmul.asm"
-  VERBATIM)
-set(FSMULF_ASM_REL ${SS411_OBJ_DIR}/fsmulf_asm.rel)
-add_custom_command(
-  OUTPUT ${FSMULF_ASM_REL}
-  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/asm/fsmulf.asm ${SS411_OBJ_DIR}/fsmulf_asm.asm
-  COMMAND ${SDAS8051} -plosgff ${SS411_OBJ_DIR}/fsmulf_asm.rel ${SS411_OBJ_DIR}/fsmulf_asm.asm
-  DEPENDS ${PROJECT_SOURCE_DIR}/asm/fsmulf.asm
-  WORKING_DIRECTORY ${SS411_OBJ_DIR}
-  COMMENT "sdas8051: asm/fsmulf.asm"
-  VERBATIM)
+# The two hand-written multiplies (asm/fsmul.asm, asm/fsmulf.asm: FSMUL_ASM_REL, FSMULF_ASM_REL).
+foreach(name fsmul fsmulf)
+  string(TOUPPER ${name} up)
+  set(${up}_ASM_REL ${SS411_OBJ_DIR}/${name}_asm.rel)
+  add_custom_command(
+    OUTPUT ${${up}_ASM_REL}
+    COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/asm/${name}.asm ${SS411_OBJ_DIR}/${name}_asm.asm
+    COMMAND ${SDAS8051} -plosgff ${SS411_OBJ_DIR}/${name}_asm.rel ${SS411_OBJ_DIR}/${name}_asm.asm
+    DEPENDS ${PROJECT_SOURCE_DIR}/asm/${name}.asm
+    WORKING_DIRECTORY ${SS411_OBJ_DIR}
+    COMMENT "sdas8051: asm/${name}.asm"
+    VERBATIM)
+endforeach()
 set(FSMUL_C_REL ${SS411_OBJ_DIR}/fsmul_c.rel)
 add_custom_command(
   OUTPUT ${FSMUL_C_REL}

@@ -96,6 +96,32 @@ bool solve_spd(std::vector<std::vector<double>> a, std::vector<double>& b) {
 }
 
 namespace {
+// Golden-section search of f on [a, b] until the bracket is below max(abs_tol, rel_tol |b|);
+// the callers keep their best point themselves (f records it).
+template <class F>
+void golden_section(F&& f, double a, double b, double abs_tol, double rel_tol) {
+    const double g = (std::sqrt(5.0) - 1) / 2;
+    double x1 = b - g * (b - a), x2 = a + g * (b - a);
+    double f1 = f(x1), f2 = f(x2);
+    while (b - a > std::max(abs_tol, rel_tol * std::abs(b))) {
+        if (f1 < f2) {
+            b = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = b - g * (b - a);
+            f1 = f(x1);
+        } else {
+            a = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = a + g * (b - a);
+            f2 = f(x2);
+        }
+    }
+}
+}  // namespace
+
+namespace {
 double half_sum_squares(const std::vector<double>& r) {
     double s = 0;
     for (double x : r) s += x * x;
@@ -325,24 +351,7 @@ FitOutcome fit_with_support_search(const std::vector<Sample>& s, double lo, doub
         if (o.valid && o.cost < result.cost) result = o;
         return o.valid ? o.cost : std::numeric_limits<double>::infinity();
     };
-    const double g = (std::sqrt(5.0) - 1) / 2;
-    double x1 = b - g * (b - a), x2 = a + g * (b - a);
-    double f1 = eval(x1), f2 = eval(x2);
-    while (b - a > 1e-9 * std::max(1.0, std::abs(b))) {
-        if (f1 < f2) {
-            b = x2;
-            x2 = x1;
-            f2 = f1;
-            x1 = b - g * (b - a);
-            f1 = eval(x1);
-        } else {
-            a = x1;
-            x1 = x2;
-            f1 = f2;
-            x2 = a + g * (b - a);
-            f2 = eval(x2);
-        }
-    }
+    golden_section(eval, a, b, 1e-9, 1e-9);
     return result;
 }
 
@@ -626,23 +635,7 @@ ImageShapeFit fit_shape_from_images(const std::vector<ImageLine>& lines, const P
             if (cost[i] < cost[bi]) bi = i;
         }
         double a = grid[bi > 0 ? bi - 1 : 0], b = grid[std::min<size_t>(bi + 1, steps)];
-        const double gr = (std::sqrt(5.0) - 1) / 2;
-        double x1 = b - gr * (b - a), x2 = a + gr * (b - a), f1 = eval(x1), f2 = eval(x2);
-        while (b - a > 1e-4) {
-            if (f1 < f2) {
-                b = x2;
-                x2 = x1;
-                f2 = f1;
-                x1 = b - gr * (b - a);
-                f1 = eval(x1);
-            } else {
-                a = x1;
-                x1 = x2;
-                f1 = f2;
-                x2 = a + gr * (b - a);
-                f2 = eval(x2);
-            }
-        }
+        golden_section(eval, a, b, 1e-4, 0);
         f.model = best.m;
         f.position = best.pos;
         f.amplitude = best.amp;
