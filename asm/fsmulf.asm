@@ -21,17 +21,20 @@
 ;   units of 2^16 (the bytes of weight 2^16 and up); "hi" is a product's high byte.
 ;   a2*b2 comes first: its high byte >= 0x80 proves P >= 2^47.
 ;   - a2*b2 >= 0x8000 (about 60 % of random mantissas): 7 products,
-;       S = a2b2*2^16 + (a1b2 + a2b1)*2^8 + a0b2 + a2b0 + a1b1 + hi(a1b0) + 0xFF,
+;       S = a2b2*2^16 + (a1b2 + a2b1)*2^8 + a0b2 + a2b0 + a1b1 + hi(a0b1) + 0xFF,
 ;     mantissa S >> 8, exponent X - 126 (X = ea + eb). The dropped part
-;     D = a0b0 + 2^8 (a0b1 + lo(a1b0)) is at most 16 776 705 < 2^24 = one unit of a
+;     D = a0b0 + 2^8 (a1b0 + lo(a0b1)) is at most 16 776 705 < 2^24 = one unit of a
 ;     product >= 2; with the 0xFF the mantissa is floor((P - D + C) / 2^24) for an
 ;     effective C = 2^24 - 1 (S counts whole 2^16 units), and P - D + C lies in
 ;     [P, P + 2^24): the result is floor(P) or ceil(P) in units of 2^24, and P itself
-;     when P is a multiple of 2^24.
-;   - otherwise: 8 products, S = ... + hi(a0b1) + 2 (the same sum, a0b1's high byte
+;     when P is a multiple of 2^24. (hi(a0b1) rather than its mirror hi(a1b0): a0
+;     is in a register, a1 in DPH, one clock dearer to load.)
+;   - otherwise: 8 products, S = ... + hi(a1b0) + 2 (the same sum, a1b0's high byte
 ;     added, the constant 2); D < 3 * 2^16 and C = 2 * 2^16 + 0xFFFF (1 96 607)
 ;     lies in [D, 2^23): if S >= 2^31 the mantissa is S >> 8 (exponent X - 126),
-;     else S >> 7 (exponent X - 127), faithful in either binade.
+;     else S >> 7 (exponent X - 127), faithful in either binade. S >> 7 is
+;     shifted out of the sum's bytes first; the bit it carries out of the top byte
+;     is S's bit 31, the test for the other binade.
 ;   No rounding carry can leave the mantissa (S < 2^32, and a truncation never
 ;   reaches the next binade), so the exponent is X - 127 + (1 if S >= 2^31).
 ;   Exponent range, boundary sums and the pack: as asm/fsmul.asm.
@@ -84,11 +87,9 @@ exp_lo_slow:
 	dec	a			; Z = X - 127 = -1 (X = 126) or 0 (X = 127)
 	clr	psw.1			; F1 = 0: the low boundary
 	sjmp	edge
-; X = ea + eb >= 256, A = X - 256: the fast path needs X <= 379.
-exp_hi:
-	add	a, #0x84		; C = (X >= 380)
-	jnc	exp_ok
-; X >= 380, A = X - 380: X >= 382 overflows; X = 380, 381 may stay normal.
+; X >= 380, A = X - 380 (from exp_hi, after the products): X >= 382 overflows;
+; X = 380, 381 may stay normal.
+exp_hi_edge:
 	add	a, #0xfe
 	jc	oflow
 	dec	a			; Z = 253 or 254
@@ -170,7 +171,7 @@ ___fsmul:
 	jc	exp_hi
 	jnb	acc.7, exp_lo_slow	; X < 128
 ; The products. Entry: B = a2m, r1 = b2m, r6 = a2m, r0 -> b3, DPL = a0, DPH = a1.
-exp_ok:
+; (exp_hi, after the pack, has a copy of the instructions up to the decision.)
 mac:
 	mov	r3, dpl			; a0, until T3 takes r3
 	mov	a, r1
@@ -179,11 +180,11 @@ mac:
 	mov	r7, b
 	jnb	b.7, lt2
 ; ---- a2*b2 >= 0x8000: the product is >= 2; 7 products and the constant 0xFF.
+ge2:
 	dec	r0
-	dec	r0
-	dec	r0			; -> b0
-	; a1*b0: its high byte + 0xFF -> T2 (r2), the carry -> T3 (r3)
-	mov	a, dph
+	dec	r0			; -> b1
+	; a0*b1: its high byte + 0xFF -> T2 (r2), the carry -> T3 (r3)
+	mov	a, r3
 	mov	b, @r0
 	mul	ab
 	mov	a, r1
@@ -199,8 +200,9 @@ mac:
 	xch	a, r3			; A = T3, r3 = T2
 	addc	a, b
 	mov	r2, a			; T3 = r2, T2 = r3
-	; a2*b0 -> T2, T3, carry -> T4
-	mov	a, r6
+	; a1*b1 -> T2, T3, carry -> T4 (b1 is read three times in a row: one pointer
+	; move fewer than in the order of the rows)
+	mov	a, dph
 	mov	b, @r0
 	mul	ab
 	add	a, r3
@@ -212,23 +214,9 @@ mac:
 	mov	r4, a
 	jc	rip_n1
 rip_n1_back:
-	; a1*b1 -> T2 (only its carry is needed), T3, carry -> T4
-	inc	r0			; -> b1
-	mov	a, dph
+	; a2*b1 -> T3, T4, carry -> T5
+	mov	a, r6
 	mov	b, @r0
-	mul	ab
-	add	a, r2
-	mov	a, b
-	addc	a, r3
-	mov	r3, a
-	clr	a
-	addc	a, r4
-	mov	r4, a
-	jc	rip_n2
-rip_n2_back:
-	; a1*b2 -> T3, T4, carry -> T5
-	mov	a, dph
-	mov	b, r1
 	mul	ab
 	add	a, r3
 	xch	a, r4			; A = T4, r4 = T3
@@ -237,9 +225,23 @@ rip_n2_back:
 	clr	a
 	addc	a, r7
 	mov	r7, a
-	; a2*b1 -> T3, T4, T5 (S < 2^32: no carry out), straight into the result
+	; a2*b0 -> T2 (only its carry is needed), T3, carry -> T4
+	dec	r0			; -> b0
 	mov	a, r6
 	mov	b, @r0
+	mul	ab
+	add	a, r2
+	mov	a, b
+	addc	a, r4
+	mov	r4, a			; T3 = r4
+	clr	a
+	addc	a, r3
+	mov	r3, a			; T4 = r3
+	jc	rip_n2
+rip_n2_back:
+	; a1*b2 -> T3, T4, T5 (S < 2^32: no carry out), straight into the result
+	mov	a, dph
+	mov	b, r1
 	mul	ab
 	add	a, r4
 	mov	dpl, a
@@ -259,6 +261,21 @@ packn:
 	mov	b.7, c
 	ret
 
+; X = ea + eb >= 256, A = X - 256: the fast path needs X <= 379. The start of the
+; products again (mac), so that the check costs no jump back: the decision takes
+; the branch for a product >= 2 and falls through into the path below 2. About
+; half the calls (the benchmark's exponents are within 2^+-24 of 1) come here.
+hi_edge:
+	ljmp	exp_hi_edge
+exp_hi:
+	add	a, #0x84		; C = (X >= 380)
+	jc	hi_edge
+	mov	r3, dpl			; a0, until T3 takes r3
+	mov	a, r1
+	mul	ab			; a2*b2: T4 = r4 and T5 = r7 start as its bytes
+	mov	r4, a
+	mov	r7, b
+	jb	b.7, ge2
 ; ---- a2*b2 < 0x8000: 8 products and the constant 2 (the two SETB C below).
 lt2:
 	dec	r0
@@ -338,8 +355,7 @@ rip_u2_back:
 	mov	r3, a
 	clr	a
 	addc	a, r7			; S = A:r3:r4:r2 (T5..T2)
-	jb	acc.7, u_norm
-	; S < 2^31: mantissa S >> 7, exponent E = r5 + 129
+	; mantissa S >> 7 into DPL, DPH, B; a carry out of T5 means S >= 2^31
 	xch	a, r2			; T5 into r2, A = T2
 	rlc	a			; C = T2 bit 7
 	mov	a, r4
@@ -350,6 +366,8 @@ rip_u2_back:
 	mov	dph, a
 	mov	a, r2
 	rlc	a
+	jc	u_norm
+	; S < 2^31: exponent E = r5 + 129
 	mov	b, a
 	mov	a, r5
 	add	a, #0x81
@@ -357,11 +375,16 @@ rip_u2_back:
 	rrc	a
 	mov	b.7, c
 	ret
-u_norm:					; S >= 2^31 after all: mantissa S >> 8
-	mov	b, a
+u_norm:					; S >= 2^31 after all: mantissa S >> 8, E = r5 + 130
+	mov	b, r2
 	mov	dpl, r4
 	mov	dph, r3
-	ljmp	packn
+	mov	a, r5
+	add	a, #0x82
+	mov	c, psw.5
+	rrc	a
+	mov	b.7, c
+	ret
 rip_u1:
 	inc	r7
 	sjmp	rip_u1_back

@@ -287,9 +287,9 @@ inline uint32_t reference(uint32_t a, uint32_t b) {
 }
 
 // The faithfully rounded asm/fsmulf.asm, bit by bit: a2*b2 >= 0x8000 takes the sum S of
-// the seven byte products of weight 2^16 and up (a1*b0 by its high byte only) plus 0xFF,
+// the seven byte products of weight 2^16 and up (a0*b1 by its high byte only) plus 0xFF,
 // in units of 2^16, and truncates it to S >> 8; otherwise S also gets the high byte of
-// a0*b1, the constant is 2, and S is truncated to S >> 8 or S >> 7 as S >= 2^31 or not.
+// a1*b0, the constant is 2, and S is truncated to S >> 8 or S >> 7 as S >= 2^31 or not.
 // Zeros, the exponent range and garbage operands as reference().
 inline uint32_t reference_faithful(uint32_t a, uint32_t b) {
     const uint32_t sign = (a ^ b) & kSign;
@@ -299,14 +299,14 @@ inline uint32_t reference_faithful(uint32_t a, uint32_t b) {
     auto byte = [](uint32_t m, int i) { return (m >> (8 * i)) & 0xFFu; };
     auto p = [&](int i, int j) { return byte(ma, i) * byte(mb, j); };
     uint64_t s = (static_cast<uint64_t>(p(2, 2)) << 16) + (static_cast<uint64_t>(p(1, 2) + p(2, 1)) << 8) + p(0, 2) +
-                 p(2, 0) + p(1, 1) + (p(1, 0) >> 8);
+                 p(2, 0) + p(1, 1) + (p(0, 1) >> 8);
     int e = ea + eb - kBias;
     uint64_t m;
     if (p(2, 2) >= 0x8000) {
         m = (s + 0xFF) >> 8;
         ++e;
     } else {
-        s += (p(0, 1) >> 8) + 2;
+        s += (p(1, 0) >> 8) + 2;
         if (s >> 31) {
             m = s >> 8;
             ++e;

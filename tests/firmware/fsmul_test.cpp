@@ -254,7 +254,7 @@ TEST(FsmulReference, ZeroDenormalAndGarbageInputs) {
 // ---- the faithful model: every result one of the two floats around the exact product
 
 // Mantissas (hidden bit set) whose bytes take the values that decide the bounds: the
-// dropped part D of asm/fsmulf.asm is largest with a0 = b1 = b0 = 0xFF, a2*b2 = 0x8000 is
+// dropped part D of asm/fsmulf.asm is largest with a0 = a1 = b0 = 0xFF, a2*b2 = 0x8000 is
 // the switch between its two sums, exact products end in zero bytes.
 std::vector<Pair> faithful_edge_pairs() {
     std::vector<Pair> v;
@@ -483,15 +483,17 @@ TEST(FsmulTiming, FaithfulClocksPerPath) {
         uint32_t a, b, clocks;
         int kind;  // 1: a2*b2 >= 0x8000, 0: below, -1: not a product path
     } cases[] = {
-        {"a2*b2 >= 0x8000, exponent sum < 256 (1.5 x 1.5)", 0x3FC00000, 0x3FC00000, 172, 1},
-        {"a2*b2 >= 0x8000, random mantissas", 0xB76F326C, 0xC6910FAF, 172, 1},
-        {"a2*b2 >= 0x8000, exponent sum >= 256 (3 x 3)", 0x40400000, 0x40400000, 177, 1},
-        {"a2*b2 < 0x8000, sum below 2^31 (1 x 1)", 0x3F800000, 0x3F800000, 198, 0},
-        {"a2*b2 < 0x8000, sum below 2^31, random mantissas", 0x3F912345, 0x3F8ABCDE, 198, 0},
-        {"a2*b2 < 0x8000, sum 2^31 or more", 0x3FB5FFFF, 0x3FB5FFFF, 197, 0},
+        {"a2*b2 >= 0x8000, exponent sum < 256 (1.5 x 1.5)", 0x3FC00000, 0x3FC00000, 170, 1},
+        {"a2*b2 >= 0x8000, random mantissas", 0xB76F326C, 0xC6910FAF, 170, 1},
+        {"a2*b2 >= 0x8000, exponent sum >= 256 (3 x 3)", 0x40400000, 0x40400000, 175, 1},
+        {"a2*b2 < 0x8000, sum below 2^31 (1 x 1)", 0x3F800000, 0x3F800000, 197, 0},
+        {"a2*b2 < 0x8000, sum below 2^31, random mantissas", 0x3F912345, 0x3F8ABCDE, 197, 0},
+        {"a2*b2 < 0x8000, exponent sum >= 256 (1 x 2^8)", 0x3F800000, 0x43800000, 198, 0},
+        {"a2*b2 < 0x8000, sum 2^31 or more", 0x3FB5FFFF, 0x3FB5FFFF, 203, 0},
         {"a = -0", 0x80000000, 0x40400000, 33, -1},
         {"b = -0", 0x40400000, 0x80000000, 55, -1},
-        {"overflow: FLT_MAX x 2", 0x7F7FFFFF, 0x40000000, 74, -1},
+        {"overflow: FLT_MAX x 2", 0x7F7FFFFF, 0x40000000, 81, -1},
+        {"boundary exponent sum 381: FLT_MAX x 1", 0x7F7FFFFF, 0x3F800000, 256, -1},
     };
     for (const Case& c : cases) {
         const Rig::Call r = rig.call(c.a, c.b);
@@ -522,8 +524,8 @@ TEST(FsmulTiming, FaithfulAgainstCorrectlyRounded) {
         as.add(a.cycles);
     }
     report(to_string(Impl::AsmFaithful), "timing set", fs);
-    EXPECT_LE(fs.mean(), 184.7);
-    EXPECT_LE(fs.max, 210u);
+    EXPECT_LE(fs.mean(), 182.4);
+    EXPECT_LE(fs.max, 211u);
     EXPECT_LT(fs.mean(), as.mean() - 10.0);
     EXPECT_GT(differ, pairs.size() / 10);
 }
