@@ -303,7 +303,11 @@ uint8_t ss_assign(const SS_XD ss_peaks_t *pk, const SS_XD ss_derived_t *d, real_
  * dimmer line, a shared peak left out: a stray line on top brightens a line, never
  * dims it) is within SS_STRAY_LO..SS_STRAY_HI of E at the set's direction; beyond four
  * peaks a shared peak must also carry two lines (1.25 E). Its score is that line's
- * misfit |l - E| / E plus Phi / 16 (1 px^2 of eq. 5 counts as 6 % of E); with four
+ * misfit |l - E| / E plus Phi / 16 (1 px^2 of eq. 5 counts as 6 % of E), plus
+ * SS_STRAY_BRIGHT when the brighter pair's dimmer line is above 1.125 E (no rejection:
+ * a stray pair on top of one of the sun's pairs brightens it as much; but a set mixing
+ * the pairs of two sources is judged at a third direction, where the pair that is not
+ * the dimmer one rarely fits as well: firmware/README.md, "Stray light"); with four
  * peaks only sets of four distinct ones are candidates (the paper's five cases: a type
  * 1-4 reading of three of them is no fallback). The best score is chosen;
  * no fix (SS_FAULT_AMBIGUOUS) when another kept set on a peak the chosen one leaves out
@@ -313,6 +317,7 @@ uint8_t ss_assign(const SS_XD ss_peaks_t *pk, const SS_XD ss_derived_t *d, real_
 #define SS_STRAY_LO 18u       /* the line at least E - 18/256 E (0.93 E) */
 #define SS_STRAY_HI 38u       /* ... at most E + 38/256 E (1.15 E: albedo adds to the lines) */
 #define SS_STRAY_MARGIN 20u   /* score units: 1/256 of E */
+#define SS_STRAY_BRIGHT 40u   /* added to the score of a set whose brighter pair's dimmer line is above 1.125 E */
 #define SS_STRAY_QMAX 45397u  /* q = (X^2 + Y^2) / h^2 at 75 deg off axis (n = 1.51), Q16 */
 
 /* fall_off x 255 at q = i / 64 (Q16: i << 10), n = 1.51 (Table 4): cos^2 = (1 - (n^2 -
@@ -477,12 +482,23 @@ static void ss_stray_set(void)
     k = kFallOff[q >> 10];
     k -= (uint8_t)(MUL8(k - kFallOff[(q >> 10) + 1], (uint8_t)(q >> 2)) >> 8);
     ex = MUL16X8_SHR8((uint16_t)st.e0, k);
-    /* the dimmer pair's line (each pair's dimmer line; a shared peak left out) */
-    q = 0xFFFF;
+    /* each pair's dimmer line, a shared peak left out (each pair keeps a line): w the
+       x pair's, q the y pair's */
+    q = w = 0xFFFF;
     for (k = 0; k < 4; k++) {
+        if (k == 2) {
+            w = q;
+            q = 0xFFFF;
+        }
         if (kShared[t] & kPeakBit[k]) continue;
-        w = st.sum[st.p[k]];
-        if (w < q) q = w;
+        u = (int16_t)st.sum[st.p[k]];  /* at most 5 x 4095 */
+        if ((uint16_t)u < q) q = (uint16_t)u;
+    }
+    /* q the dimmer pair's, w the brighter pair's */
+    if (w < q) {
+        u = (int16_t)q;
+        q = w;
+        w = (uint16_t)u;
     }
     /* among stray peaks, a shared peak (types 1-4: A in 1 and 3, B in 2 and 4) must carry
        two lines: at least 1.25 E in its 5 pixels (up to four peaks there is no other
@@ -503,6 +519,9 @@ static void ss_stray_set(void)
     }
     if (m > i) return;
     st.score = (v >> 4) + m;
+    /* the brighter pair above 1.125 E: a stray pair on top of a sun pair, or a set mixing
+       pairs of two sources */
+    if (w > ex + (ex >> 3)) st.score += SS_STRAY_BRIGHT;
     st.bits = kPeakBit[st.p[0]] | kPeakBit[st.p[1]] | kPeakBit[st.p[2]] | kPeakBit[st.p[3]];
 }
 
