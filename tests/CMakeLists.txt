@@ -99,17 +99,17 @@ if(ISS8051_BUILD_FIRMWARE)
                    --iss $<TARGET_FILE:iss8051> --ref $<TARGET_FILE:ss411_ref>
                    --image ${SS411_FAITHFUL_IHX} --frames ${PROJECT_SOURCE_DIR}/traces/regression_800.frames)
   set_tests_properties(ss411_regression_faithful PROPERTIES TIMEOUT 900)
-  # Stray light (issue 12 item 6), short sets generated at test time from fixed seeds:
-  # 24 glint frames (firmware and host reference agree; the firmware fixes at least 90 %,
-  # none more than 1 deg off) and 24 albedo frames (firmware and host reference fix all
-  # within 1 deg). The 240-frame sets: scripts/stray_light.sh.
+  # Stray light (issue 12 item 6), short sets generated at test time from a fixed seed:
+  # the first 120 frames of seed 2026, glint (firmware and host reference agree; the
+  # firmware fixes at least 95 %, none more than 1 deg off: 117 of 120 with 0.94 deg at
+  # most, the rule before SS_STRAY_BRIGHT 108) and albedo (firmware and host reference
+  # fix all within 1 deg: 0.23 deg at most). The 240-frame sets: scripts/stray_light.sh.
   set(_stray ${CMAKE_CURRENT_SOURCE_DIR}/firmware/stray_light.py --iss $<TARGET_FILE:iss8051>
-             --ref $<TARGET_FILE:ss411_ref> --image ${SS411_ASM_IHX} --frames 24 --agreement-deg 0.001)
-  # (seed 1: the firmware fixes 24 of 24, the host reference with the paper's cases 7)
+             --ref $<TARGET_FILE:ss411_ref> --image ${SS411_ASM_IHX} --frames 120 --seed 2026 --agreement-deg 0.001)
   add_test(NAME ss411_stray_glint
-           COMMAND ${Python3_EXECUTABLE} ${_stray} --glint 0.5 --seed 1 --min-valid-stray 0.9 --max-wrong-stray 0)
+           COMMAND ${Python3_EXECUTABLE} ${_stray} --glint 0.5 --min-valid-stray 0.95 --max-wrong-stray 0)
   add_test(NAME ss411_stray_albedo
-           COMMAND ${Python3_EXECUTABLE} ${_stray} --albedo 0.3 --seed 1 --min-valid-all 1.0 --max-error-all 1.0)
+           COMMAND ${Python3_EXECUTABLE} ${_stray} --albedo 0.3 --min-valid-all 1.0 --max-error-all 1.0)
   # Every firmware image (asm, C, library multiply; spinning) on 20 frames: no reset, every
   # reply a valid fix (the watchdog period must cover the slowest image's longest pass).
   add_test(NAME ss411_variants
