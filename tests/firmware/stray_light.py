@@ -13,7 +13,13 @@ against the truth over the valid fixes, and wrong fixes (valid status, more than
 the host reference with its assignment agree within --agreement-deg on every common fix
 and on validity; the firmware has at least --min-valid-stray of the frames valid and at
 most --max-wrong-stray wrong fixes; --max-error-all bounds the error of every chain but
-the paper's. Exit 0 on success, 1 on a failed check, 2 on bad usage or a tool failure."""
+the paper's. --line-ratios prints, per sun line (A, B, C, D) and per pair, the 5-pixel
+sum the firmware's assignment uses (ss_stray_peaks: the pixels within 2 of the line's
+brightest, less the dark level) over E = K x exposure x cos x Fresnel at the TRUE
+direction (K = --sun-q8 / 256), at the line positions of the host reference's fix (its
+pair means +- half the spacing), over the frames the host fixes: the brightness the
+stray-light rule sees, separated from the geometry. Exit 0 on success, 1 on a failed
+check, 2 on bad usage or a tool failure."""
 import argparse
 import json
 import math
@@ -35,6 +41,68 @@ def angle_deg(a, b):
 def run(cmd):
     p = subprocess.run(cmd, capture_output=True, text=True)
     return p
+
+
+def read_images(path):
+    """{acquisition: (exposure_us, sun or None, codes)} from an ADC image dump."""
+    out = {}
+    with open(path) as f:
+        for line in f:
+            if not line.startswith("image "):
+                continue
+            head, data = line.split(":", 1)
+            fields = head.split()
+            kv = dict(x.split("=", 1) for x in fields[2:])
+            sun = [float(v) for v in kv["sun"].split(",")] if "sun" in kv else None
+            out[int(fields[1])] = (int(kv["exposure_us"]), sun, [int(c) for c in data.split()])
+    return out
+
+
+def sensor_of(frames):
+    """The @sensor header of a frame file as floats."""
+    with open(frames) as f:
+        for line in f:
+            if line.startswith("@sensor "):
+                return {k: float(v) for k, v in (x.split("=", 1) for x in line.split()[1:]) if "," not in v}
+    raise ValueError(f"{frames}: no @sensor line")
+
+
+def line_ratios(images, host, sensor, sun_q8, used):
+    """Per line and pair: the 5-pixel sums over E at the true direction (see the docstring)."""
+    n = sensor["n"]
+    sx = 2 * sensor["d_x"] / (math.cos(sensor["psi"]) * sensor["pitch"])
+    sy = 2 * sensor["d_y"] / (math.sin(sensor["psi"]) * sensor["pitch"])
+    per = {k: [] for k in ("A", "B", "C", "D", "x pair", "y pair", "A-D, isolated")}
+    for idx in used:
+        h = host.get(idx)
+        if idx not in images or h is None or h["fault"] != "ok" or images[idx][1] is None:
+            continue
+        exposure, sun, c = images[idx]
+        z = sun[2] / math.sqrt(sum(v * v for v in sun))
+        ct = math.sqrt(1 - (1 - z * z) / (n * n))
+        rs, rp = (z - n * ct) / (z + n * ct), (n * z - ct) / (n * z + ct)
+        e = sun_q8 / 256 * exposure * z * (1 - 0.5 * (rs * rs + rp * rp))
+        bg = min(sum(c[8 * b:8 * b + 8]) // 8 for b in range(32))
+        pos = [h["m_x"] - sx / 2, h["m_x"] + sx / 2, h["m_y"] - sy / 2, h["m_y"] + sy / 2]
+        r = []
+        for p in pos:
+            k0 = min(255, max(0, int(round(p))))
+            k = max(range(max(0, k0 - 1), min(255, k0 + 1) + 1), key=lambda i: c[i])
+            r.append(sum(max(0, v - bg) for v in c[max(0, k - 2):min(255, k + 2) + 1]) / e)
+        for j, name in enumerate("ABCD"):
+            per[name].append(r[j])
+            if all(abs(pos[j] - pos[i]) > 5 for i in range(4) if i != j):
+                per["A-D, isolated"].append(r[j])
+        per["x pair"].append(min(r[0], r[1]))
+        per["y pair"].append(min(r[2], r[3]))
+    print(f"  5-pixel sum / E at the true direction (sun_q8 {sun_q8}), host reference's fixes:")
+    print(f"  {'line':16} {'n':>5} {'min':>6} {'5 %':>6} {'median':>7} {'95 %':>6} {'max':>6}")
+    for name, v in per.items():
+        if not v:
+            continue
+        v.sort()
+        q = lambda f: v[min(len(v) - 1, int(f * len(v)))]
+        print(f"  {name:16} {len(v):5} {v[0]:6.3f} {q(0.05):6.3f} {q(0.5):7.3f} {q(0.95):6.3f} {v[-1]:6.3f}")
 
 
 def summarize(name, rows, wrong_deg):
@@ -68,6 +136,8 @@ def main():
     ap.add_argument("--max-wrong-stray", type=int, help="wrong fixes allowed the firmware")
     ap.add_argument("--max-error-all", type=float, help="largest error of a valid fix, firmware and host reference, deg")
     ap.add_argument("--min-valid-all", type=float, help="fraction of frames the firmware and the host reference must fix")
+    ap.add_argument("--line-ratios", action="store_true", help="print the sun lines' 5-pixel sums over E (the docstring)")
+    ap.add_argument("--sun-q8", type=int, default=5674, help="--line-ratios: K x 256 (the configuration's sun_q8)")
     ap.add_argument("--json", help="write the table here")
     ap.add_argument("--keep", help="keep the frames, images, report and host results in this directory")
     a = ap.parse_args()
@@ -109,6 +179,8 @@ def main():
                 refs[name] = {r["index"]: r for r in json.load(f)["images"]}
         with open(report) as f:
             rep = json.load(f)
+        dumped = read_images(images) if a.line_ratios else {}
+        sensor = sensor_of(frames) if a.line_ratios else {}
 
     replies = [pk for pk in rep["packets"]
                if pk.get("command") == "SUN_VECTOR" and pk.get("dir") == "from_chip" and pk.get("fields")]
@@ -156,6 +228,9 @@ def main():
     if a.agreement_deg is not None:
         print(f"  firmware vs host reference: max {worst_agree:.6f} deg over common fixes (tolerance {a.agreement_deg}); "
               f"{residual_checks} fits above the firmware's residual bound ({a.rms_max:g} counts: fault 9 there)")
+
+    if a.line_ratios:
+        line_ratios(dumped, refs["host"], sensor, a.sun_q8, [pk["fields"]["frame"] for pk in replies])
 
     fw = table[0]
     if a.min_valid_stray is not None and fw["valid"] < a.min_valid_stray * fw["frames"]:
