@@ -186,7 +186,8 @@ typedef struct {
 #define SS_SUN_Q8_DEFAULT 5674u
 /* More than four physical peaks (a glint, albedo): the set whose pair spacings match the
  * mask (eq. 5) and whose lines are as bright as the sun's at its direction (sun_q8 x
- * exposure x the fall-off), rejecting the rest; SS_FAULT_AMBIGUOUS when two such sets
+ * exposure x the fall-off), rejecting the rest (a set whose brighter pair is above
+ * 1.125 of that ranks lower: ss411.c SS_STRAY_BRIGHT); SS_FAULT_AMBIGUOUS when two such sets
  * point to different directions. Up to four peaks: ss_assign. */
 uint8_t ss_assign_stray(const SS_XD uint16_t *image, uint16_t bg, const SS_XD ss_peaks_t *pk, const SS_XD ss_params_t *p,
                         const SS_XD ss_derived_t *d, uint16_t sun_q8, uint16_t exposure_us, SS_XD ss_assign_t *out) SS_REENT;

@@ -153,10 +153,12 @@ TEST(Ss411Assign, GlintOfHalfTheSunsIrradianceIsRejected) {
     EXPECT_EQ(ss_assign(&f.pk, &s.d, s.p.spacing_tol_px, &paper), SS_FAULT_MANY_PEAKS);
 }
 
-TEST(Ss411Assign, AMixedSetThatMatchesByCoincidenceIsAmbiguous) {
+TEST(Ss411Assign, AMixedSetThatMatchesByCoincidenceLosesToTheSunsSet) {
     // The glint at (90, 150): the set of the sun's x pair and the glint's y pair points
     // 23 px further off in y, where the sun's lines would be as bright as the glint's
-    // are: two kept sets, no fix.
+    // are, so it is kept; but there the sun's x pair is brighter than 1.125 E, which
+    // ranks it SS_STRAY_BRIGHT below the sun's own set (both pairs at E): the sun's
+    // fix. (Before the penalty: two kept sets within the margin, no fix.)
     Sensor s;
     std::array<double, SS_PIXELS> e{};
     add_source(e, s, 191, 127, 1.0);
@@ -164,9 +166,12 @@ TEST(Ss411Assign, AMixedSetThatMatchesByCoincidenceIsAmbiguous) {
     const double mixed = 0.5 * s.expected(90, 150) / s.expected(191, 150);
     ASSERT_GT(mixed, 0.93);
     ASSERT_LT(mixed, 1.15);
+    ASSERT_GT(s.expected(191, 127) / s.expected(191, 150), 1.125 * 1.02);
     const Frame f = assign(s, e);
     ASSERT_EQ(f.pk.count, 8);
-    EXPECT_EQ(f.fault, SS_FAULT_AMBIGUOUS);
+    ASSERT_EQ(f.fault, SS_OK);
+    EXPECT_EQ(f.as.type, 0);
+    EXPECT_EQ(assigned(f), lines(s, 191, 127));
 }
 
 TEST(Ss411Assign, AGlintAloneIsNeverTakenForTheSun) {
