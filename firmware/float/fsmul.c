@@ -51,7 +51,15 @@
 #define FS_IDATA __idata
 #define FS_PACKED
 #define MUL8(x, y) ((uint16_t)((x) * (y)))
+/* The carry out of the 16-bit addition just made. SDCC 4.2 compiles `s += p` (unsigned
+   16-bit) to ADD/ADDC and register moves, which leave the carry flag (PSW.7) as the sum's
+   carry out, and `if (CY)` to one JNB; the portable form is the compare below. This
+   depends on the generated code: the bit-exact tests over 1.1 M pairs run the compiled
+   code (firmware/float/README.md). */
+__sbit __at(0xD7) CY;
+#define CARRY_OUT(sum, addend) CY
 #else
+#define CARRY_OUT(sum, addend) ((sum) < (addend))
 #define FSMUL_NAME fsmul_c
 #define FSMUL_REENTRANT
 #define FS_DATA
@@ -119,17 +127,17 @@ static float fsmul_core(FSMUL_CORE_ARGS)
     t.a.w23 = MUL8(fs_a.b[2], fs_b.b[2]);
     p = MUL8(fs_a.b[1], fs_b.b[1]);
     s += p;
-    if (s < p) if (++t.by[2] == 0) t.by[3]++;
+    if (CARRY_OUT(s, p)) if (++t.by[2] == 0) t.by[3]++;
     p = MUL8(fs_a.b[2], fs_b.b[0]);
     s += p;
-    if (s < p) if (++t.by[2] == 0) t.by[3]++;
+    if (CARRY_OUT(s, p)) if (++t.by[2] == 0) t.by[3]++;
     t.a.w01 = s;
     s = MUL8(fs_a.b[1], fs_b.b[2]);
     p = MUL8(fs_a.b[2], fs_b.b[1]);
     s += p;
-    if (s < p) t.by[3]++;
+    if (CARRY_OUT(s, p)) t.by[3]++;
     t.b.w12 += s;
-    if (t.b.w12 < s) t.by[3]++;
+    if (CARRY_OUT(t.b.w12, s)) t.by[3]++;
     /* normalise: mantissa t.by[3..1], rounding byte t.by[0]; a rounding byte within 3
        below the halfway point (within 6 once shifted) takes the exact path. Then pack:
        t.by[4]:t.by[3] = ex + 2^7 n + the mantissa's top byte (n = 1 for a product >= 2),
