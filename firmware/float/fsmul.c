@@ -104,7 +104,6 @@ static float fsmul_core(FSMUL_CORE_ARGS)
     FS_DATA bits32 fs_a, fs_b;
     FS_DATA acc_t t;
     FS_DATA bits16 ex;
-    FS_DATA uint8_t sign, up;
     uint16_t s, p;
     fs_a.f = fa;
 #ifdef __SDCC
@@ -112,7 +111,6 @@ static float fsmul_core(FSMUL_CORE_ARGS)
 #else
     fs_b.f = fb;
 #endif
-    sign = (uint8_t)((fs_a.b[3] ^ fs_b.b[3]) & 0x80);
     p = fs_a.w[1] & 0x7F80;
     if (!p) goto zero;
     s = fs_b.w[1] & 0x7F80;
@@ -138,30 +136,40 @@ static float fsmul_core(FSMUL_CORE_ARGS)
     if (CARRY_OUT(s, p)) t.by[3]++;
     t.b.w12 += s;
     if (CARRY_OUT(t.b.w12, s)) t.by[3]++;
-    /* normalise: mantissa t.by[3..1], rounding byte t.by[0]; a rounding byte within 3
-       below the halfway point (within 6 once shifted) takes the exact path. Then pack:
-       t.by[4]:t.by[3] = ex + 2^7 n + the mantissa's top byte (n = 1 for a product >= 2),
-       whose hidden bit adds the exponent's missing 1: ex's low byte is 0 or 0x80 */
+    /* normalise and round: mantissa t.by[3..1], rounding byte t.by[0] (the shifted one
+       for a product below 2); T is low by less than 3 units, so a rounding byte within
+       3 below the halfway point, or at it, takes the exact path. A rounding carry out
+       of the mantissa (1.111..1 rounded up) makes it 1.0 with the exponent one up. Then
+       pack: t.by[4]:t.by[3] = ex + 2^7 n + the mantissa's top byte, whose hidden bit
+       adds the exponent's missing 1 (ex's low byte is 0 or 0x80) */
     if (t.by[3] & 0x80) {
-        if ((uint8_t)(t.by[0] - 0x7D) < 4) goto exact;
+        if (t.by[0] & 0x80) {
+            if (t.by[0] == 0x80) goto exact;
+            if (++t.by[1] == 0 && ++t.by[2] == 0 && ++t.by[3] == 0) {
+                t.by[3] = 0x80;
+                ex.w += 0x80;
+            }
+        } else if (t.by[0] >= 0x7D) goto exact;
         t.by[3] = (t.by[3] & 0x7F) | ex.b[0];
         t.by[4] = ex.b[1] + 1;
     } else {
         if ((uint8_t)((uint8_t)(t.by[0] << 1) - 0x7A) < 7) goto exact;
         t.c.u <<= 1;
+        if (t.by[0] & 0x80) {
+            if (++t.by[1] == 0 && ++t.by[2] == 0 && ++t.by[3] == 0) {
+                t.by[3] = 0x80;
+                ex.w += 0x80;
+            }
+        }
         t.by[4] = ex.b[1];
         if (ex.b[0]) {
             t.by[3] &= 0x7F;
             t.by[4]++;
         }
     }
-    up = t.by[0] & 0x80;
-    /* result exponents 2..253 cannot leave the normal range, even rounded up */
-    if ((uint8_t)(t.by[4] - 1) >= 0x7E) goto edge;
-    if (up) {
-        if (++t.by[1] == 0 && ++t.by[2] == 0) t.b.w34++;
-    }
-    t.by[4] |= sign;
+    /* result exponents 2..253 are normal */
+    if ((uint8_t)(t.by[4] - 1) >= 0x7E) goto range;
+    t.by[4] |= (fs_a.b[3] ^ fs_b.b[3]) & 0x80;
     return t.d.f;
 exact:
     {
@@ -179,27 +187,30 @@ exact:
             ex.w += 0x80;
         }
         t.b.w34 = ex.w + t.by[3];
-        up = 0;
-        if ((t.by[0] & 0x80) && (st || (t.by[0] & 0x7F) || (t.by[1] & 1))) up = 1;
+        /* the rounding decision into t.by[0]'s bit 7 */
+        if ((t.by[0] & 0x80) && !st && !(t.by[0] & 0x7F) && !(t.by[1] & 1)) t.by[0] = 0;
     }
-edge:
     /* the range ends: t.b.w34 = E x 2^7 + the mantissa's 7 top bits, modulo 2^16; E is
        -125 .. 385, so 0xC100 and up is an underflow, 0x7F80 .. 0xC0FF an overflow */
-    if (up) {
+    if (t.by[0] & 0x80) {
         if (++t.by[1] == 0 && ++t.by[2] == 0) t.b.w34++;
     }
+range:
     if ((uint16_t)(t.b.w34 - 0x80) < 0x7F00) {
-        t.by[4] |= sign;
+        t.by[4] |= (fs_a.b[3] ^ fs_b.b[3]) & 0x80;
         return t.d.f;
     }
     if ((uint16_t)(t.b.w34 - 0x7F80) < 0x4180) {
+        fs_b.b[3] = (fs_a.b[3] ^ fs_b.b[3]) & 0x80;
         fs_a.u = 0x7F800000;
-        fs_a.b[3] |= sign;
+        fs_a.b[3] |= fs_b.b[3];
         return fs_a.f;
     }
 zero:
-    fs_a.u = 0;
-    fs_a.b[3] = sign;
+    fs_a.b[3] = (fs_a.b[3] ^ fs_b.b[3]) & 0x80;
+    fs_a.b[0] = 0;
+    fs_a.b[1] = 0;
+    fs_a.b[2] = 0;
     return fs_a.f;
 }
 
