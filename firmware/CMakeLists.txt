@@ -77,11 +77,22 @@ foreach(name fsmul fsmulf)
     COMMENT "sdas8051: asm/${name}.asm"
     VERBATIM)
 endforeach()
+# fsmul.c's own flags: float/fsmul.flags (one place, the tests' rig reads it too).
+set(FSMUL_C_FLAGS_FILE ${CMAKE_CURRENT_SOURCE_DIR}/float/fsmul.flags)
+file(STRINGS ${FSMUL_C_FLAGS_FILE} FSMUL_C_FLAGS REGEX "^[^#]")
+list(JOIN FSMUL_C_FLAGS " " FSMUL_C_FLAGS)
+separate_arguments(FSMUL_C_FLAGS UNIX_COMMAND "${FSMUL_C_FLAGS}")
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${FSMUL_C_FLAGS_FILE})
+# Not --debug: its line markers between the LCALL and the RET keep SDCC's peephole from
+# making __fsmul's call of its leaf one LJMP, which fsmul.c depends on (as the asm
+# objects, the module then has no C source lines in the .cdb).
+set(FSMUL_C_SDCC_FLAGS ${SS411_SDCC_FLAGS})
+list(REMOVE_ITEM FSMUL_C_SDCC_FLAGS --debug)
 set(FSMUL_C_REL ${SS411_OBJ_DIR}/fsmul_c.rel)
 add_custom_command(
   OUTPUT ${FSMUL_C_REL}
-  COMMAND ${SDCC} ${SS411_SDCC_FLAGS} -c -o ${FSMUL_C_REL} ${CMAKE_CURRENT_SOURCE_DIR}/float/fsmul.c
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/float/fsmul.c
+  COMMAND ${SDCC} ${FSMUL_C_SDCC_FLAGS} ${FSMUL_C_FLAGS} -c -o ${FSMUL_C_REL} ${CMAKE_CURRENT_SOURCE_DIR}/float/fsmul.c
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/float/fsmul.c ${FSMUL_C_FLAGS_FILE}
   WORKING_DIRECTORY ${SS411_OBJ_DIR}
   COMMENT "SDCC: float/fsmul.c"
   VERBATIM)

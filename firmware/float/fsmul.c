@@ -22,9 +22,9 @@
  * How it is written for SDCC (mcs51), from the clocks of its generated code
  * (sdcc --opt-code-speed, CIP-51 timing; firmware/float/README.md has the account):
  *   - __fsmul must be __reentrant (SDCC's prototype: the second argument comes on the
- *     stack). It only calls fsmul_core(), a non-reentrant leaf that takes the first
- *     argument in registers and reads the second off the stack pointer (four
- *     MOV Rn,@R1); its __data work variables (direct addressing: each byte is one MOV
+ *     stack). Compiled with --fomit-frame-pointer it is one LJMP to fsmul_core(), a
+ *     non-reentrant leaf that takes the first argument in registers and reads the
+ *     second off the stack pointer (four MOV Rn,@R1); its __data work variables (direct addressing: each byte is one MOV
  *     operand) are overlaid with the other leaf functions' by SDCC, so they cost no
  *     permanent internal RAM. No interrupt handler multiplies floats. (A second
  *     parameter of a non-reentrant function would be in PDATA, MOVX, with the medium
@@ -91,9 +91,11 @@ typedef union {
 
 #ifdef __SDCC
 __sfr __at(0x81) SP;
-/* fsmul_core() is called from __fsmul, which pushed _bp: the return addresses and _bp
-   lie between SP and the stacked second argument */
-#define FSMUL_B_AT ((FS_IDATA const uint32_t *)(uint8_t)(SP - 8))
+/* This file is compiled with --fomit-frame-pointer (float/fsmul.flags): __fsmul then
+   has no _bp frame and its call of fsmul_core() becomes one LJMP (SDCC's peephole
+   rule for LCALL + RET), so at fsmul_core()'s entry SP points at the caller's return
+   address and the stacked second argument lies right below it, at SP-5 .. SP-2 */
+#define FSMUL_B_AT ((FS_IDATA const uint32_t *)(uint8_t)(SP - 5))
 #define FSMUL_CORE_ARGS float fa
 #else
 #define FSMUL_CORE_ARGS float fa, float fb

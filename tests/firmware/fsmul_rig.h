@@ -132,7 +132,7 @@ inline Build build(Impl impl, const std::string& source_dir, const std::string& 
         objs += " fsmul.rel";
     } else if (impl == Impl::C) {
         const std::string src = override_source.empty() ? source_dir + "/firmware/float/fsmul.c" : override_source;
-        detail::sh(cd + "sdcc " + flags + " -c -o fsmul.rel " + src, d / "cc2.log");
+        detail::sh(cd + "sdcc " + flags + " $(grep -v '^#' " + source_dir + "/firmware/float/fsmul.flags) -c -o fsmul.rel " + src, d / "cc2.log");
         objs += " fsmul.rel";
     }
     detail::sh(cd + "sdcc " + flags + " -o harness.ihx " + objs, d / "ld.log");
