@@ -116,7 +116,14 @@ static float fsmul_core(FSMUL_CORE_ARGS)
     p = fs_a.w[1] & 0x7F80;
     if (!p) goto zero;
     s = fs_b.w[1] & 0x7F80;
-    if (!s) goto zero;
+    if (s) goto nonzero;
+zero:
+    fs_a.b[3] = (fs_a.b[3] ^ fs_b.b[3]) & 0x80;
+    fs_a.b[0] = 0;
+    fs_a.b[1] = 0;
+    fs_a.b[2] = 0;
+    return fs_a.f;
+nonzero:
     ex.w = p + s - 0x4000;
     fs_a.b[2] |= 0x80;
     fs_b.b[2] |= 0x80;
@@ -208,12 +215,7 @@ range:
         fs_a.b[3] |= fs_b.b[3];
         return fs_a.f;
     }
-zero:
-    fs_a.b[3] = (fs_a.b[3] ^ fs_b.b[3]) & 0x80;
-    fs_a.b[0] = 0;
-    fs_a.b[1] = 0;
-    fs_a.b[2] = 0;
-    return fs_a.f;
+    goto zero;
 }
 
 float FSMUL_NAME(float fa, float fb) FSMUL_REENTRANT

@@ -536,18 +536,18 @@ TEST(FsmulTiming, CClocksPerPath) {
         const char* path;
         uint32_t a, b, clocks;
     } cases[] = {
-        {"pi x e", 0x40490FDB, 0x402DF854, 349u},
-        {"normalised, round down", 0xB915FB04, 0x46662406, 349u},
-        {"normalised, round up", 0xB76F326C, 0xC6910FAF, 352u},
-        {"not normalised, round down (1 x 1)", 0x3F800000, 0x3F800000, 367u},
-        {"not normalised, round up", 0x440EAF66, 0xB8A92A29, 389u},
-        {"normalised, rounding bits near half: exact low part", 0xB46A0266, 0xC8126141, 449u},
-        {"exact tie, 4097 x 4097 = 2^24 + 2^13 + 1", 0x45800800, 0x45800800, 476u},
-        {"a = -0", 0x80000000, 0x40400000, 102u},
-        {"b = -0", 0x40400000, 0x80000000, 118u},
+        {"pi x e", 0x40490FDB, 0x402DF854, 347u},
+        {"normalised, round down", 0xB915FB04, 0x46662406, 347u},
+        {"normalised, round up", 0xB76F326C, 0xC6910FAF, 350u},
+        {"not normalised, round down (1 x 1)", 0x3F800000, 0x3F800000, 365u},
+        {"not normalised, round up", 0x440EAF66, 0xB8A92A29, 387u},
+        {"normalised, rounding bits near half: exact low part", 0xB46A0266, 0xC8126141, 447u},
+        {"exact tie, 4097 x 4097 = 2^24 + 2^13 + 1", 0x45800800, 0x45800800, 474u},
+        {"a = -0", 0x80000000, 0x40400000, 99u},
+        {"b = -0", 0x40400000, 0x80000000, 111u},
         {"overflow: FLT_MAX x 2", 0x7F7FFFFF, 0x40000000, 420u},
-        {"boundary exponent sum 381: FLT_MAX x 1", 0x7F7FFFFF, 0x3F800000, 395u},
-        {"boundary exponent sum 127, rounds up to FLT_MIN", 0x00FFFFFF, 0x3F000001, 453u},
+        {"boundary exponent sum 381: FLT_MAX x 1", 0x7F7FFFFF, 0x3F800000, 393u},
+        {"boundary exponent sum 127, rounds up to FLT_MIN", 0x00FFFFFF, 0x3F000001, 451u},
     };
     for (const Case& c : cases) {
         const Rig::Call r = rig.call(c.a, c.b);
@@ -557,8 +557,8 @@ TEST(FsmulTiming, CClocksPerPath) {
     Stats st;
     for (const auto& p : typical_pairs(50000, 4)) st.add(rig.call(p.a, p.b).cycles);
     report(to_string(Impl::C), "timing set", st);
-    EXPECT_LE(st.mean(), 368.2);
-    EXPECT_LE(st.max, 488u);
+    EXPECT_LE(st.mean(), 366.2);
+    EXPECT_LE(st.max, 486u);
 }
 
 // The paper's hand-optimised multiply was 35 % faster than its C library (270 -> 175
