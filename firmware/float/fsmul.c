@@ -22,14 +22,15 @@
  * How it is written for SDCC (mcs51), from the clocks of its generated code
  * (sdcc --opt-code-speed, CIP-51 timing; firmware/float/README.md has the account):
  *   - __fsmul must be __reentrant (SDCC's prototype: the second argument comes on the
- *     stack). Compiled with --fomit-frame-pointer it is one LJMP to fsmul_core(), a
- *     non-reentrant leaf that takes the first argument in registers and reads the
- *     second off the stack pointer (four MOV Rn,@R1); its __data work variables (direct addressing: each byte is one MOV
- *     operand) are overlaid with the other leaf functions' by SDCC, so they cost no
- *     permanent internal RAM. No interrupt handler multiplies floats. (A second
- *     parameter of a non-reentrant function would be in PDATA, MOVX, with the medium
- *     model; two static __data copies made by the wrapper are 8 clocks faster but
- *     take 8 bytes of DSEG that the firmware's overlay area does not leave.)
+ *     stack). Compiled with --fomit-frame-pointer (float/fsmul.flags) it is one LJMP
+ *     to fsmul_core(), a non-reentrant leaf that takes the first argument in
+ *     registers and reads the second off the stack pointer (four MOV Rn,@R1); its
+ *     __data work variables (direct addressing: each byte is one MOV operand) are
+ *     overlaid with the other leaf functions' by SDCC, so they cost no permanent
+ *     internal RAM. No interrupt handler multiplies floats. (A second parameter of a
+ *     non-reentrant function would be in PDATA, MOVX, with the medium model; two
+ *     static __data copies are faster but take 8 bytes of DSEG that the firmware's
+ *     overlay area does not leave.)
  *   - Only 8x8 products, which SDCC compiles to one MUL AB each (a 16-bit operand
  *     would call __mulint), and only 16-bit additions, which SDCC compiles to
  *     ADD/ADDC pairs; a 32-bit sum would cost it some 30 clocks a term.
@@ -38,9 +39,12 @@
  *     by less than 3 (a0*b0 and two low bytes dropped); only when the rounding byte is
  *     within that distance of the halfway point (about 2 % of calls) the dropped part
  *     is computed exactly and the product rounded from the exact bits.
+ *   - The carry out of a 16-bit column sum is read as the carry flag (CARRY_OUT: CY
+ *     under SDCC, one JNB; the compare on the host).
  *   - The exponent stays in its packed position: (ea + eb - 128) x 2^7 = the top 16
  *     bits of the result less the mantissa's top byte, whose hidden bit adds the
- *     missing 1; a rounding carry out of the mantissa runs on into the exponent.
+ *     missing 1. The rounding comes before the packing, its decision in the rounding
+ *     byte's bit 7 (the exact path writes its own decision there).
  */
 #include <stdint.h>
 
@@ -117,6 +121,7 @@ static float fsmul_core(FSMUL_CORE_ARGS)
     if (!p) goto zero;
     s = fs_b.w[1] & 0x7F80;
     if (s) goto nonzero;
+    /* here, not at the end: the first test is then one JZ not taken */
 zero:
     fs_a.b[3] = (fs_a.b[3] ^ fs_b.b[3]) & 0x80;
     fs_a.b[0] = 0;
