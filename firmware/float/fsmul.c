@@ -166,25 +166,31 @@ nonzero:
         } else if (t.by[0] >= 0x7D) goto exact;
         t.by[3] = (t.by[3] & 0x7F) | ex.b[0];
         t.by[4] = ex.b[1] + 1;
-    } else {
-        if ((uint8_t)((uint8_t)(t.by[0] << 1) - 0x7A) < 7) goto exact;
-        t.c.u <<= 1;
-        if (t.by[0] & 0x80) {
-            if (++t.by[1] == 0 && ++t.by[2] == 0 && ++t.by[3] == 0) {
-                t.by[3] = 0x80;
-                ex.w += 0x80;
-            }
+        /* result exponents 2..253 are normal (ex.b[1] = t.by[4] - 1) */
+        if (ex.b[1] >= 0x7E) goto range;
+        t.by[4] |= (fs_a.b[3] ^ fs_b.b[3]) & 0x80;
+        return t.d.f;
+    }
+    /* a product below 2: the shifted rounding byte's window is 0x7A .. 0x80 */
+    t.c.u <<= 1;
+    if (t.by[0] & 0x80) {
+        if (t.by[0] == 0x80) goto exact_shifted;
+        if (++t.by[1] == 0 && ++t.by[2] == 0 && ++t.by[3] == 0) {
+            t.by[3] = 0x80;
+            ex.w += 0x80;
         }
-        t.by[4] = ex.b[1];
-        if (ex.b[0]) {
-            t.by[3] &= 0x7F;
-            t.by[4]++;
-        }
+    } else if (t.by[0] >= 0x7A) goto exact_shifted;
+    t.by[4] = ex.b[1];
+    if (ex.b[0]) {
+        t.by[3] &= 0x7F;
+        t.by[4]++;
     }
     /* result exponents 2..253 are normal */
     if ((uint8_t)(t.by[4] - 1) >= 0x7E) goto range;
     t.by[4] |= (fs_a.b[3] ^ fs_b.b[3]) & 0x80;
     return t.d.f;
+exact_shifted:
+    t.c.u >>= 1; /* back to T: the bit shifted out was 0 (a product below 2) */
 exact:
     {
         FS_DATA uint8_t st;
