@@ -164,11 +164,14 @@ nonzero:
                 ex.w += 0x80;
             }
         } else if (t.by[0] >= 0x7D) goto exact;
-        t.by[3] = (t.by[3] & 0x7F) | ex.b[0];
-        t.by[4] = ex.b[1] + 1;
-        /* result exponents 2..253 are normal (ex.b[1] = t.by[4] - 1) */
-        if (ex.b[1] >= 0x7E) goto range;
-        t.by[4] |= (fs_a.b[3] ^ fs_b.b[3]) & 0x80;
+        /* (t.by[3] & 0x7F) | ex.b[0]: bit 7 is the hidden bit, ex.b[0] is 0 or 0x80 */
+        t.by[3] ^= (uint8_t)(ex.b[0] ^ 0x80);
+        /* result exponents 2..253 are normal; the sign goes in with the top byte */
+        if (ex.b[1] >= 0x7E) {
+            t.by[4] = ex.b[1] + 1;
+            goto range;
+        }
+        t.by[4] = (uint8_t)(ex.b[1] + 1) | ((fs_a.b[3] ^ fs_b.b[3]) & 0x80);
         return t.d.f;
     }
     /* a product below 2: the shifted rounding byte's window is 0x7A .. 0x80 */
@@ -180,14 +183,20 @@ nonzero:
             ex.w += 0x80;
         }
     } else if (t.by[0] >= 0x7A) goto exact_shifted;
-    t.by[4] = ex.b[1];
+    /* result exponents 2..253 are normal */
+    if ((uint8_t)(ex.b[1] - 1) >= 0x7D) {
+        t.by[4] = ex.b[1];
+        if (ex.b[0]) {
+            t.by[3] &= 0x7F;
+            t.by[4]++;
+        }
+        goto range;
+    }
+    t.by[4] = ex.b[1] | ((fs_a.b[3] ^ fs_b.b[3]) & 0x80);
     if (ex.b[0]) {
         t.by[3] &= 0x7F;
         t.by[4]++;
     }
-    /* result exponents 2..253 are normal */
-    if ((uint8_t)(t.by[4] - 1) >= 0x7E) goto range;
-    t.by[4] |= (fs_a.b[3] ^ fs_b.b[3]) & 0x80;
     return t.d.f;
 exact_shifted:
     t.c.u >>= 1; /* back to T: the bit shifted out was 0 (a product below 2) */

@@ -536,17 +536,17 @@ TEST(FsmulTiming, CClocksPerPath) {
         const char* path;
         uint32_t a, b, clocks;
     } cases[] = {
-        {"pi x e", 0x40490FDB, 0x402DF854, 339u},
-        {"normalised, round down", 0xB915FB04, 0x46662406, 339u},
-        {"normalised, round up", 0xB76F326C, 0xC6910FAF, 342u},
-        {"not normalised, round down (1 x 1)", 0x3F800000, 0x3F800000, 357u},
-        {"not normalised, round up", 0x440EAF66, 0xB8A92A29, 380u},
+        {"pi x e", 0x40490FDB, 0x402DF854, 333u},
+        {"normalised, round down", 0xB915FB04, 0x46662406, 333u},
+        {"normalised, round up", 0xB76F326C, 0xC6910FAF, 336u},
+        {"not normalised, round down (1 x 1)", 0x3F800000, 0x3F800000, 354u},
+        {"not normalised, round up", 0x440EAF66, 0xB8A92A29, 377u},
         {"normalised, rounding bits near half: exact low part", 0xB46A0266, 0xC8126141, 447u},
         {"exact tie, 4097 x 4097 = 2^24 + 2^13 + 1", 0x45800800, 0x45800800, 522u},
         {"a = -0", 0x80000000, 0x40400000, 99u},
         {"b = -0", 0x40400000, 0x80000000, 111u},
         {"overflow: FLT_MAX x 2", 0x7F7FFFFF, 0x40000000, 412u},
-        {"boundary exponent sum 381: FLT_MAX x 1", 0x7F7FFFFF, 0x3F800000, 385u},
+        {"boundary exponent sum 381: FLT_MAX x 1", 0x7F7FFFFF, 0x3F800000, 387u},
         {"boundary exponent sum 127, rounds up to FLT_MIN", 0x00FFFFFF, 0x3F000001, 451u},
     };
     for (const Case& c : cases) {
@@ -557,7 +557,7 @@ TEST(FsmulTiming, CClocksPerPath) {
     Stats st;
     for (const auto& p : typical_pairs(50000, 4)) st.add(rig.call(p.a, p.b).cycles);
     report(to_string(Impl::C), "timing set", st);
-    EXPECT_LE(st.mean(), 359.2);
+    EXPECT_LE(st.mean(), 354.4);
     EXPECT_LE(st.max, 534u);
 }
 
