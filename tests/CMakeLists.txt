@@ -99,6 +99,14 @@ if(ISS8051_BUILD_FIRMWARE)
                    --iss $<TARGET_FILE:iss8051> --ref $<TARGET_FILE:ss411_ref>
                    --image ${SS411_FAITHFUL_IHX} --frames ${PROJECT_SOURCE_DIR}/traces/regression_800.frames)
   set_tests_properties(ss411_regression_faithful PROPERTIES TIMEOUT 900)
+  # The same with the project's C multiply (firmware/float/fsmul.c): its code depends on
+  # SDCC's generated code (the carry flag after a 16-bit sum, __fsmul's call of its leaf
+  # made one LJMP), so the whole C image is checked too, not only the routine in the rig.
+  add_test(NAME ss411_regression_c
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/firmware/ss411_regression.py
+                   --iss $<TARGET_FILE:iss8051> --ref $<TARGET_FILE:ss411_ref>
+                   --image ${SS411_C_IHX} --frames ${PROJECT_SOURCE_DIR}/traces/regression_800.frames)
+  set_tests_properties(ss411_regression_c PROPERTIES TIMEOUT 900)
   # Stray light (issue 12 item 6), short sets generated at test time from a fixed seed:
   # the first 120 frames of seed 2026, glint (firmware and host reference agree; the
   # firmware fixes at least 95 %, none more than 1 deg off: 117 of 120 with 0.94 deg at
