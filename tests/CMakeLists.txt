@@ -12,7 +12,7 @@ if(NOT SDCC OR NOT SDAS8051 OR NOT SDLD)
 endif()
 
 set(UNIT_TESTS
-  core/cpu_exec_test.cpp core/device_test.cpp core/interrupts_test.cpp core/predecode_test.cpp
+  core/cpu_exec_test.cpp core/device_test.cpp core/interrupts_test.cpp core/predecode_test.cpp core/scheduler_test.cpp
   io/image_loader_test.cpp io/symbols_test.cpp io/utf8_test.cpp
   audit/budget_test.cpp audit/disasm_test.cpp audit/profiler_test.cpp audit/ram_audit_test.cpp
   audit/stages_test.cpp audit/vcd_test.cpp audit/coverage_test.cpp
