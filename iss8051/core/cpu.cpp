@@ -396,8 +396,10 @@ void Cpu::after_observed(uint8_t op, uint16_t pc, uint8_t sp_before, size_t rese
 // Called when now >= the scheduler's next time, or when something poked it.
 // Returns true when the run must stop.
 bool Cpu::service(const Limits& limits) {
+    bool look = false;
     for (;;) {
         sched_.run_due(now_);
+        look = irq_->take_look();
         if (stop_ != StopReason::None) return true;
         if (now_ >= limits.max_cycles) {
             stop_ = StopReason::MaxCycles;
@@ -424,7 +426,16 @@ bool Cpu::service(const Limits& limits) {
         return false;
     }
     const int src = irq_->ready(now_);
-    if (src >= 0) vector_interrupt(static_cast<unsigned>(src));
+    if (src >= 0) {
+        vector_interrupt(static_cast<unsigned>(src));
+        // The controller's event found the request (look): it used to poke the scheduler,
+        // so the boundary after the ISR's first instruction was a look too. Nothing is
+        // due there that would not be looked at anyway, but a look consumes a RETI hold:
+        // a RETI as that first instruction pokes instead (look_after_).
+        if (look) look_after_ = instructions_ + 1;
+    } else if (look) {
+        sched_.poke();  // a serviceable request not taken here: look at every boundary
+    }
     return false;
 }
 
@@ -505,6 +516,7 @@ void Cpu::observed_step(Hot& h, const uint8_t* code) {
 
 void Cpu::settle() {
     sched_.run_due(now_);
+    if (irq_->take_look()) sched_.poke();
     if (pcon_mode_ == 2 || irq_->holding()) return;
     const int src = irq_->ready(now_);
     if (src < 0) return;
@@ -617,7 +629,10 @@ void Cpu::execute(Hot& h, const uint8_t* code) {
         const uint8_t lo = pop<O>();
         h.pc = static_cast<uint16_t>(hi << 8 | lo);
         h.now += (flow_penalty_);
-        outline(h, [&] { irq_->on_reti(); });
+        outline(h, [&] {
+            irq_->on_reti();
+            if (instructions_ == look_after_) sched_.poke();  // see service()
+        });
         break;
     }
     case 0x33: {  // RLC A

@@ -422,6 +422,9 @@ private:
     uint16_t pc_ = 0;
     uint16_t inst_pc_ = 0;  // address of the instruction being executed
     uint64_t instructions_ = 0;
+    // The instruction count after the first instruction of an ISR vectored on the
+    // interrupt controller's event (service()); a RETI there looks at the next boundary.
+    uint64_t look_after_ = UINT64_MAX;
 
     std::array<uint8_t, 256> cyc_{};
     std::array<uint8_t, 256> taken_extra_{};

@@ -17,19 +17,34 @@ InterruptController::InterruptController(const DeviceConfig& dev, SfrBus& bus, S
         bits_.push_back({static_cast<uint8_t>(s.flag_sfr & 0x7F), static_cast<uint8_t>(s.flag_sfr ? s.flag_mask : 0),
                          static_cast<uint8_t>(s.enable_sfr & 0x7F), static_cast<uint8_t>(1u << s.enable_bit),
                          static_cast<uint8_t>(s.priority_sfr & 0x7F), static_cast<uint8_t>(1u << s.priority_bit)});
-        if (s.flag_sfr) flagged_ |= 1u << (bits_.size() - 1);
         bus_.claim(s.enable_sfr, this);
         bus_.claim(s.priority_sfr, this);
         if (s.flag_sfr) bus_.watch(s.flag_sfr);
     }
     bus_.claim(sfr::IE, this);
     bus_.claim(sfr::IP, this);
+    // The flag groups, in the order of their registers' first source.
+    for (unsigned s = 0; s < bits_.size(); ++s) {
+        if (!bits_[s].flag_mask) continue;
+        bool seen = false;
+        for (const auto& g : flag_groups_) seen |= g.reg == bits_[s].flag;
+        if (seen) continue;
+        FlagGroup g{bits_[s].flag, 0, static_cast<uint8_t>(flag_sources_.size()), 0};
+        for (unsigned t = s; t < bits_.size(); ++t) {
+            if (!bits_[t].flag_mask || bits_[t].flag != g.reg) continue;
+            flag_sources_.push_back({bits_[t].flag_mask, static_cast<uint8_t>(t)});
+            g.mask |= bits_[t].flag_mask;
+            ++g.count;
+        }
+        flag_groups_.push_back(g);
+    }
     decode_enables();
 }
 
 void InterruptController::reset() {
     depth_ = 0;
     hold_ = false;
+    look_ = false;
     lines_ = 0;
     was_requested_ = 0;
     decode_enables();
@@ -110,14 +125,16 @@ int InterruptController::priority(unsigned s) const {
 }
 
 void InterruptController::reevaluate() {
-    // Called after every write to a flag register: one pass over the source table as
-    // bit masks (requested(), enabled() and priority() per source, without the lookups).
+    // Called after every write to a flag register: one pass over the flag registers
+    // (requested(), enabled() and priority() per source, without the lookups).
     const Cycles now = raised_override_ == kNever ? now_ : raised_override_;
     const uint8_t* r = bus_.storage();
     uint32_t req = lines_;
-    for (uint32_t f = flagged_; f; f &= f - 1) {
-        const unsigned s = static_cast<unsigned>(std::countr_zero(f));
-        if (r[bits_[s].flag] & bits_[s].flag_mask) req |= 1u << s;
+    for (const FlagGroup& g : flag_groups_) {
+        const uint8_t v = r[g.reg] & g.mask;
+        if (!v) [[likely]] continue;
+        for (unsigned k = g.first; k < g.first + g.count; ++k)
+            if (v & flag_sources_[k].mask) req |= 1u << flag_sources_[k].source;
     }
     const uint32_t en = enabled_, high = high_;
     const uint32_t changed = req ^ was_requested_;
@@ -152,8 +169,10 @@ void InterruptController::reevaluate() {
 
 void InterruptController::on_event(Cycles) {
     // Keep the core checking at every boundary while a request is serviceable; the
-    // vector (or a RETI hold) then changes the state.
-    if (best_ >= 0) sched_.poke();
+    // vector (or a RETI hold) then changes the state. The core pokes the scheduler after
+    // run_due() when it did not vector (take_look): a poke from here would cost a look at
+    // the boundary after every vector.
+    look_ |= best_ >= 0;
 }
 
 int InterruptController::ready(Cycles boundary) const {

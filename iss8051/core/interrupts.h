@@ -66,6 +66,13 @@ public:
     uint8_t sfr_read(uint8_t addr, bool rmw) override;
     void sfr_write(uint8_t addr, uint8_t value) override;
     void on_event(Cycles now) override;
+    // The request this controller's event found serviceable since the last call, if any:
+    // the core looks again at the next boundary unless it vectored (Cpu::service).
+    bool take_look() {
+        const bool l = look_;
+        look_ = false;
+        return l;
+    }
 
 private:
     bool requested(unsigned s) const;
@@ -85,11 +92,21 @@ private:
         uint8_t priority, priority_mask;
     };
     std::vector<Bits> bits_;
+    // The flag bits for reevaluate(), by flag register: one load and test per register
+    // (most flags are clear), then the sources of the registers with a flag set.
+    struct FlagGroup {
+        uint8_t reg, mask;     // the register (storage index) and every source's flag bits
+        uint8_t first, count;  // its sources in flag_sources_
+    };
+    struct FlagSource {
+        uint8_t mask, source;
+    };
+    std::vector<FlagGroup> flag_groups_;
+    std::vector<FlagSource> flag_sources_;
     // The enabled and high-priority sources: the enable and priority registers belong to
     // this controller (sfr_write), so they are decoded on their writes and on reset.
     void decode_enables();
     uint32_t enabled_ = 0, high_ = 0;
-    uint32_t flagged_ = 0;  // sources with a flag SFR
     uint32_t lines_ = 0;
     uint32_t was_requested_ = 0;
     std::vector<Cycles> raised_at_;
@@ -99,6 +116,7 @@ private:
     int levels_[2] = {-1, -1};
     unsigned depth_ = 0;
     bool hold_ = false;
+    bool look_ = false;  // see take_look
     Cycles raised_override_ = kNever;
     std::vector<std::function<void()>> enable_listeners_;
     std::function<void(unsigned, bool, Cycles)> request_observer_;

@@ -218,6 +218,26 @@ TEST(Interrupts, F411HasSeventeenVectors8052HasSix) {
     EXPECT_TRUE(g.cpu.read_direct(0xC8) & 0x80);
 }
 
+// In a run (not stepped), a vector made at the interrupt controller's own event, with an
+// ISR that is only a RETI: the RETI's hold is for the boundary after it, so a request
+// raised later has the minimum latency again (the core's look after that RETI).
+TEST(Interrupts, RetiAsTheFirstIsrInstructionHoldsOnlyTheNextBoundary) {
+    Bench b;
+    nops(b, 0, 0x200);
+    b.cpu.code()[0x000B] = RETI;
+    b.code({SETB, TF0, NOP, NOP, NOP, NOP, SETB, TF0}, 0x0100);
+    b.cpu.write_direct(sfr::IE, 0x82);
+    // One run (a new run looks at its first boundary anyway): SETB, NOP, NOP, (the vector
+    // at 4) RETI to 0x0104 at 15; NOP, NOP, SETB TF0 (raised at 19), NOP, NOP, then the
+    // vector at 21 and its RETI.
+    Cpu::Limits l;
+    l.max_instructions = 10;
+    b.cpu.run(l);
+    EXPECT_EQ(b.cpu.irq().count(1), 2u);
+    EXPECT_EQ(b.cpu.now().n, 19u + 7u + 6u);
+    EXPECT_EQ(b.cpu.pc(), 0x010A);
+}
+
 // Cpu::settle (what a debugger calls after each step): the boundary's due interrupt
 // vectors without an instruction, at the time the uninterrupted run vectors.
 TEST(Interrupts, SettleVectorsTheDueInterruptAtTheSameTimeAsARun) {
