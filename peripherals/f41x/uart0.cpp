@@ -204,7 +204,13 @@ void Uart0::transmit(uint8_t value) {
 void Uart0::finish_tx(const TxFrame& f) {
     reg(SCON0) |= TI0;
     cpu_.irq().reevaluate(f.ti);
-    if (tx_log_.size() < kMaxTxRecords) tx_log_.push_back({f.frame, f.start, f.end});
+    if (tx_log_.size() < kMaxTxRecords) {
+        // The whole log at once (address space only: its pages are faulted in as it
+        // fills): growing by doubling faulted in and copied twice as many pages, 1.7 % of
+        // a run that sends continuously (perf).
+        if (tx_log_.capacity() == 0) tx_log_.reserve(kMaxTxRecords);
+        tx_log_.push_back({f.frame, f.start, f.end});
+    }
     if (f.mode0) {
         wave_mode0(f.frame, Cycles{f.start.n - (kMachineCycle - 1)});
     } else if (wave_tx_ >= 0) {
