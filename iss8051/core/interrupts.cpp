@@ -1,5 +1,6 @@
 #include "core/interrupts.h"
 
+#include <algorithm>
 #include <bit>
 #include <stdexcept>
 
@@ -23,20 +24,19 @@ InterruptController::InterruptController(const DeviceConfig& dev, SfrBus& bus, S
     }
     bus_.claim(sfr::IE, this);
     bus_.claim(sfr::IP, this);
-    // The flag groups, in the order of their registers' first source.
+    // The flag registers, in the order of their first source, and their value tables.
     for (unsigned s = 0; s < bits_.size(); ++s) {
         if (!bits_[s].flag_mask) continue;
-        bool seen = false;
-        for (const auto& g : flag_groups_) seen |= g.reg == bits_[s].flag;
-        if (seen) continue;
-        FlagGroup g{bits_[s].flag, 0, static_cast<uint8_t>(flag_sources_.size()), 0};
+        const uint8_t reg = bits_[s].flag;
+        if (std::find(flag_regs_.begin(), flag_regs_.end(), reg) != flag_regs_.end()) continue;
+        flag_regs_.push_back(reg);
+        const size_t base = flag_table_.size();
+        flag_table_.resize(base + 256, 0);
         for (unsigned t = s; t < bits_.size(); ++t) {
-            if (!bits_[t].flag_mask || bits_[t].flag != g.reg) continue;
-            flag_sources_.push_back({bits_[t].flag_mask, static_cast<uint8_t>(t)});
-            g.mask |= bits_[t].flag_mask;
-            ++g.count;
+            if (!bits_[t].flag_mask || bits_[t].flag != reg) continue;
+            for (unsigned v = 0; v < 256; ++v)
+                if (v & bits_[t].flag_mask) flag_table_[base + v] |= 1u << t;
         }
-        flag_groups_.push_back(g);
     }
     decode_enables();
 }
@@ -130,11 +130,10 @@ void InterruptController::reevaluate() {
     const Cycles now = raised_override_ == kNever ? now_ : raised_override_;
     const uint8_t* r = bus_.storage();
     uint32_t req = lines_;
-    for (const FlagGroup& g : flag_groups_) {
-        const uint8_t v = r[g.reg] & g.mask;
-        if (!v) [[likely]] continue;
-        for (unsigned k = g.first; k < g.first + g.count; ++k)
-            if (v & flag_sources_[k].mask) req |= 1u << flag_sources_[k].source;
+    const uint32_t* table = flag_table_.data();
+    for (const uint8_t reg : flag_regs_) {
+        req |= table[r[reg]];
+        table += 256;
     }
     const uint32_t en = enabled_, high = high_;
     const uint32_t changed = req ^ was_requested_;

@@ -92,17 +92,11 @@ private:
         uint8_t priority, priority_mask;
     };
     std::vector<Bits> bits_;
-    // The flag bits for reevaluate(), by flag register: one load and test per register
-    // (most flags are clear), then the sources of the registers with a flag set.
-    struct FlagGroup {
-        uint8_t reg, mask;     // the register (storage index) and every source's flag bits
-        uint8_t first, count;  // its sources in flag_sources_
-    };
-    struct FlagSource {
-        uint8_t mask, source;
-    };
-    std::vector<FlagGroup> flag_groups_;
-    std::vector<FlagSource> flag_sources_;
+    // The flag bits for reevaluate(), by flag register: for each register with a flag,
+    // the sources requested by each of its 256 values (flag_table_[256 * group + value]),
+    // so a re-evaluation is one load and one table look-up per flag register.
+    std::vector<uint8_t> flag_regs_;  // storage indices
+    std::vector<uint32_t> flag_table_;
     // The enabled and high-priority sources: the enable and priority registers belong to
     // this controller (sfr_write), so they are decoded on their writes and on reset.
     void decode_enables();

@@ -11,7 +11,11 @@ Scheduler::Id Scheduler::add(SchedulerClient* client) {
 
 void Scheduler::recompute() {
     Cycles n = kNever;
-    for_armed([&](Id i) { n = at_[i] < n ? at_[i] : n; });
+    for (size_t wi = 0; wi < armed_.size(); ++wi)
+        for (uint64_t m = armed_[wi]; m; m &= m - 1) {
+            const Cycles t = at_[wi * 64 + static_cast<unsigned>(std::countr_zero(m))];
+            n = t < n ? t : n;
+        }
     next_ = poked_ ? Cycles{0} : n;
 }
 
