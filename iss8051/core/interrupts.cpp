@@ -1,6 +1,5 @@
 #include "core/interrupts.h"
 
-#include <algorithm>
 #include <bit>
 #include <stdexcept>
 
@@ -24,18 +23,25 @@ InterruptController::InterruptController(const DeviceConfig& dev, SfrBus& bus, S
     }
     bus_.claim(sfr::IE, this);
     bus_.claim(sfr::IP, this);
-    // The flag registers, in the order of their first source, and their value tables.
+    // The flag registers, in the order of their first source, and their value tables
+    // (filled for the values within the register's flag bits: the look-up masks first).
+    flag_table_.reserve(256 * bits_.size());
     for (unsigned s = 0; s < bits_.size(); ++s) {
         if (!bits_[s].flag_mask) continue;
         const uint8_t reg = bits_[s].flag;
-        if (std::find(flag_regs_.begin(), flag_regs_.end(), reg) != flag_regs_.end()) continue;
-        flag_regs_.push_back(reg);
+        bool seen = false;
+        for (const FlagReg& f : flag_regs_) seen |= f.reg == reg;
+        if (seen) continue;
+        FlagReg f{reg, 0};
+        for (unsigned t = s; t < bits_.size(); ++t)
+            if (bits_[t].flag_mask && bits_[t].flag == reg) f.mask |= bits_[t].flag_mask;
+        flag_regs_.push_back(f);
         const size_t base = flag_table_.size();
         flag_table_.resize(base + 256, 0);
-        for (unsigned t = s; t < bits_.size(); ++t) {
-            if (!bits_[t].flag_mask || bits_[t].flag != reg) continue;
-            for (unsigned v = 0; v < 256; ++v)
-                if (v & bits_[t].flag_mask) flag_table_[base + v] |= 1u << t;
+        for (unsigned v = f.mask;; v = (v - 1) & f.mask) {  // every subset of the mask
+            for (unsigned t = s; t < bits_.size(); ++t)
+                if (bits_[t].flag == reg && (v & bits_[t].flag_mask)) flag_table_[base + v] |= 1u << t;
+            if (v == 0) break;
         }
     }
     decode_enables();
@@ -131,8 +137,8 @@ void InterruptController::reevaluate() {
     const uint8_t* r = bus_.storage();
     uint32_t req = lines_;
     const uint32_t* table = flag_table_.data();
-    for (const uint8_t reg : flag_regs_) {
-        req |= table[r[reg]];
+    for (const FlagReg& f : flag_regs_) {
+        req |= table[r[f.reg] & f.mask];
         table += 256;
     }
     const uint32_t en = enabled_, high = high_;

@@ -93,9 +93,13 @@ private:
     };
     std::vector<Bits> bits_;
     // The flag bits for reevaluate(), by flag register: for each register with a flag,
-    // the sources requested by each of its 256 values (flag_table_[256 * group + value]),
-    // so a re-evaluation is one load and one table look-up per flag register.
-    std::vector<uint8_t> flag_regs_;  // storage indices
+    // the sources requested by each value of its flag bits (flag_table_[256 * k + (value
+    // & mask)] for the k-th register), so a re-evaluation is one load, one AND and one
+    // table look-up per flag register.
+    struct FlagReg {
+        uint8_t reg, mask;  // storage index; every source's flag bits in it
+    };
+    std::vector<FlagReg> flag_regs_;
     std::vector<uint32_t> flag_table_;
     // The enabled and high-priority sources: the enable and priority registers belong to
     // this controller (sfr_write), so they are decoded on their writes and on reset.
