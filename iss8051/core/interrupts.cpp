@@ -17,19 +17,40 @@ InterruptController::InterruptController(const DeviceConfig& dev, SfrBus& bus, S
         bits_.push_back({static_cast<uint8_t>(s.flag_sfr & 0x7F), static_cast<uint8_t>(s.flag_sfr ? s.flag_mask : 0),
                          static_cast<uint8_t>(s.enable_sfr & 0x7F), static_cast<uint8_t>(1u << s.enable_bit),
                          static_cast<uint8_t>(s.priority_sfr & 0x7F), static_cast<uint8_t>(1u << s.priority_bit)});
-        if (s.flag_sfr) flagged_ |= 1u << (bits_.size() - 1);
         bus_.claim(s.enable_sfr, this);
         bus_.claim(s.priority_sfr, this);
         if (s.flag_sfr) bus_.watch(s.flag_sfr);
     }
     bus_.claim(sfr::IE, this);
     bus_.claim(sfr::IP, this);
+    // The flag registers, in the order of their first source, and their value tables
+    // (filled for the values within the register's flag bits: the look-up masks first).
+    flag_table_.reserve(256 * bits_.size());
+    for (unsigned s = 0; s < bits_.size(); ++s) {
+        if (!bits_[s].flag_mask) continue;
+        const uint8_t reg = bits_[s].flag;
+        bool seen = false;
+        for (const FlagReg& f : flag_regs_) seen |= f.reg == reg;
+        if (seen) continue;
+        FlagReg f{reg, 0};
+        for (unsigned t = s; t < bits_.size(); ++t)
+            if (bits_[t].flag_mask && bits_[t].flag == reg) f.mask |= bits_[t].flag_mask;
+        flag_regs_.push_back(f);
+        const size_t base = flag_table_.size();
+        flag_table_.resize(base + 256, 0);
+        for (unsigned v = f.mask;; v = (v - 1) & f.mask) {  // every subset of the mask
+            for (unsigned t = s; t < bits_.size(); ++t)
+                if (bits_[t].flag == reg && (v & bits_[t].flag_mask)) flag_table_[base + v] |= 1u << t;
+            if (v == 0) break;
+        }
+    }
     decode_enables();
 }
 
 void InterruptController::reset() {
     depth_ = 0;
     hold_ = false;
+    look_ = false;
     lines_ = 0;
     was_requested_ = 0;
     decode_enables();
@@ -110,14 +131,15 @@ int InterruptController::priority(unsigned s) const {
 }
 
 void InterruptController::reevaluate() {
-    // Called after every write to a flag register: one pass over the source table as
-    // bit masks (requested(), enabled() and priority() per source, without the lookups).
+    // Called after every write to a flag register: one pass over the flag registers
+    // (requested(), enabled() and priority() per source, without the lookups).
     const Cycles now = raised_override_ == kNever ? now_ : raised_override_;
     const uint8_t* r = bus_.storage();
     uint32_t req = lines_;
-    for (uint32_t f = flagged_; f; f &= f - 1) {
-        const unsigned s = static_cast<unsigned>(std::countr_zero(f));
-        if (r[bits_[s].flag] & bits_[s].flag_mask) req |= 1u << s;
+    const uint32_t* table = flag_table_.data();
+    for (const FlagReg& f : flag_regs_) {
+        req |= table[r[f.reg] & f.mask];
+        table += 256;
     }
     const uint32_t en = enabled_, high = high_;
     const uint32_t changed = req ^ was_requested_;
@@ -152,8 +174,10 @@ void InterruptController::reevaluate() {
 
 void InterruptController::on_event(Cycles) {
     // Keep the core checking at every boundary while a request is serviceable; the
-    // vector (or a RETI hold) then changes the state.
-    if (best_ >= 0) sched_.poke();
+    // vector (or a RETI hold) then changes the state. The core pokes the scheduler after
+    // run_due() when it did not vector (take_look): a poke from here would cost a look at
+    // the boundary after every vector.
+    look_ |= best_ >= 0;
 }
 
 int InterruptController::ready(Cycles boundary) const {
