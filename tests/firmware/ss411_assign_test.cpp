@@ -76,7 +76,7 @@ struct Frame {
     uint8_t fault = 0;
 };
 
-Frame assign(const Sensor& s, const std::array<double, SS_PIXELS>& e) {
+Frame assign(const Sensor& s, const std::array<double, SS_PIXELS>& e, uint16_t exposure = kExposure) {
     Frame f;
     uint16_t top = 0;
     for (int k = 0; k < SS_PIXELS; ++k) {
@@ -84,7 +84,7 @@ Frame assign(const Sensor& s, const std::array<double, SS_PIXELS>& e) {
         top = std::max(top, f.image[k]);
     }
     ss_segment(f.image.data(), static_cast<uint16_t>(kBg), top, s.p.peak_pct, s.p.dip_pct, &f.pk);
-    f.fault = ss_assign_stray(f.image.data(), static_cast<uint16_t>(kBg), &f.pk, &s.p, &s.d, SS_SUN_Q8_DEFAULT, kExposure,
+    f.fault = ss_assign_stray(f.image.data(), static_cast<uint16_t>(kBg), &f.pk, &s.p, &s.d, SS_SUN_Q8_DEFAULT, exposure,
                               &f.as);
     return f;
 }
@@ -257,19 +257,11 @@ TEST(Ss411Assign, LongExposuresScaleTheLineSums) {
     std::array<double, SS_PIXELS> e{};
     const double flux = SS_SUN_Q8_DEFAULT / 256.0 * 1600 * s.fall_off(m_x, m_y);
     for (int k : lines(s, m_x, m_y)) add_line(e, k, flux);
-    Frame f;
-    uint16_t top = 0;
-    for (int k = 0; k < SS_PIXELS; ++k) {
-        f.image[k] = static_cast<uint16_t>(std::lround(std::min(4095.0, kBg + e[k])));
-        top = std::max(top, f.image[k]);
-    }
-    ss_segment(f.image.data(), static_cast<uint16_t>(kBg), top, s.p.peak_pct, s.p.dip_pct, &f.pk);
+    const Frame f = assign(s, e, 1600);
     ASSERT_EQ(f.pk.count, 4);
-    EXPECT_EQ(ss_assign_stray(f.image.data(), static_cast<uint16_t>(kBg), &f.pk, &s.p, &s.d, SS_SUN_Q8_DEFAULT, 1600, &f.as),
-              SS_OK);
+    EXPECT_EQ(f.fault, SS_OK);
     EXPECT_EQ(assigned(f), lines(s, m_x, m_y));
-    EXPECT_EQ(ss_assign_stray(f.image.data(), static_cast<uint16_t>(kBg), &f.pk, &s.p, &s.d, SS_SUN_Q8_DEFAULT, 3200, &f.as),
-              SS_FAULT_SPACING);
+    EXPECT_EQ(assign(s, e, 3200).fault, SS_FAULT_SPACING);
 }
 
 }  // namespace
