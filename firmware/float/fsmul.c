@@ -150,6 +150,15 @@ nonzero:
     if (CARRY_OUT(s, p)) t.by[3]++;
     t.b.w12 += s;
     if (CARRY_OUT(t.b.w12, s)) t.by[3]++;
+    /* the mantissa t.by[3..1] one unit up; 1.111..1 becomes 1.0 with the exponent one
+       up (a macro, not a function: each case keeps its own straight-line code) */
+#define ROUND_UP()                                                        \
+    do {                                                                  \
+        if (++t.by[1] == 0 && ++t.by[2] == 0 && ++t.by[3] == 0) {         \
+            t.by[3] = 0x80;                                               \
+            ex.w += 0x80;                                                 \
+        }                                                                 \
+    } while (0)
     /* normalise and round: mantissa t.by[3..1], rounding byte t.by[0] (the shifted one
        for a product below 2); T is low by less than 3 units, so a rounding byte within
        3 below the halfway point, or at it, takes the exact path. A rounding carry out
@@ -159,10 +168,7 @@ nonzero:
     if (t.by[3] & 0x80) {
         if (t.by[0] & 0x80) {
             if (t.by[0] == 0x80) goto exact;
-            if (++t.by[1] == 0 && ++t.by[2] == 0 && ++t.by[3] == 0) {
-                t.by[3] = 0x80;
-                ex.w += 0x80;
-            }
+            ROUND_UP();
         } else if (t.by[0] >= 0x7D) goto exact;
         /* (t.by[3] & 0x7F) | ex.b[0]: bit 7 is the hidden bit, ex.b[0] is 0 or 0x80 */
         t.by[3] ^= (uint8_t)(ex.b[0] ^ 0x80);
@@ -178,10 +184,7 @@ nonzero:
     t.c.u <<= 1;
     if (t.by[0] & 0x80) {
         if (t.by[0] == 0x80) goto exact_shifted;
-        if (++t.by[1] == 0 && ++t.by[2] == 0 && ++t.by[3] == 0) {
-            t.by[3] = 0x80;
-            ex.w += 0x80;
-        }
+        ROUND_UP();
     } else if (t.by[0] >= 0x7A) goto exact_shifted;
     /* result exponents 2..253 are normal */
     if ((uint8_t)(ex.b[1] - 1) >= 0x7D) {

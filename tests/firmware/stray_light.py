@@ -24,6 +24,7 @@ import argparse
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -36,6 +37,17 @@ def angle_deg(a, b):
         return float("nan")
     c = sum(x * y for x, y in zip(a, b)) / (na * nb)
     return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+
+
+def default_sun_q8():
+    """SS_SUN_Q8_DEFAULT from firmware/algo/ss411.h (the firmware's default sun_q8)."""
+    header = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "firmware", "algo", "ss411.h")
+    with open(header) as f:
+        for line in f:
+            m = re.match(r"#define SS_SUN_Q8_DEFAULT (\d+)u?\b", line)
+            if m:
+                return int(m.group(1))
+    raise ValueError(f"{header}: no SS_SUN_Q8_DEFAULT")
 
 
 def run(cmd):
@@ -137,7 +149,8 @@ def main():
     ap.add_argument("--max-error-all", type=float, help="largest error of a valid fix, firmware and host reference, deg")
     ap.add_argument("--min-valid-all", type=float, help="fraction of frames the firmware and the host reference must fix")
     ap.add_argument("--line-ratios", action="store_true", help="print the sun lines' 5-pixel sums over E (the docstring)")
-    ap.add_argument("--sun-q8", type=int, default=5674, help="--line-ratios: K x 256 (the configuration's sun_q8)")
+    ap.add_argument("--sun-q8", type=int, default=default_sun_q8(),
+                    help="--line-ratios: K x 256 (the configuration's sun_q8; default SS_SUN_Q8_DEFAULT)")
     ap.add_argument("--json", help="write the table here")
     ap.add_argument("--keep", help="keep the frames, images, report and host results in this directory")
     a = ap.parse_args()
